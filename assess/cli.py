@@ -1,0 +1,383 @@
+"""The ``spanwise`` command line: thin commands over the library.
+
+Each command parses its options, calls the library and prints. Errors in the user's input
+end the program with one line on stderr and exit status 2. Commands of the ``sensors`` and
+``replay`` packages join the root command through the ``spanwise.commands`` entry-point
+group, so this module never imports them.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import sys
+from importlib.metadata import entry_points
+from pathlib import Path
+
+import click
+import numpy as np
+
+from assess.errors import ConfigError, SpanwiseError
+from assess.model import (
+    BEAM_PRESETS,
+    ArticulatedTruck,
+    Beam,
+    Settings,
+    beam_preset,
+    iso8608_profile,
+    simulate,
+    static_summary,
+)
+from assess.model.crossing import approach_for
+from assess.model.road import ISO_CLASSES
+from assess.units import KN, kmh_to_ms, ms_to_kmh
+
+__all__ = ["main"]
+
+ROAD_CHOICES = ["smooth", *ISO_CLASSES]
+
+
+# -- shared option blocks -------------------------------------------------------------------
+def bridge_options(f):
+    opts = [
+        click.option("--span", type=float, default=None,
+                     help="Span, m. 15, 25, 35 or 70 select the paper's beams (Tables 2, 4). "
+                          "[default: 25]"),
+        click.option("--mass-per-length", type=float, default=None, help="mu, kg/m."),
+        click.option("--youngs-modulus", type=float, default=None, help="E, Pa."),
+        click.option("--inertia", type=float, default=None, help="Second moment of area J, m^4."),
+        click.option("--damping", type=float, default=None,
+                     help="Beam damping ratio (0.03 = 3 %). [default: 0.03]"),
+        click.option("--bridge", "bridge_file", type=click.Path(dir_okay=False), default=None,
+                     help="Bridge TOML file (examples/bridge_25m.toml); the options above "
+                          "override its values."),
+    ]
+    for o in reversed(opts):
+        f = o(f)
+    return f
+
+
+def vehicle_options(f):
+    return click.option("--vehicle", "vehicle_file", type=click.Path(dir_okay=False),
+                        default=None,
+                        help="Vehicle TOML file [default: the paper's 5-axle truck, Table 1].")(f)
+
+
+def settings_options(f):
+    opts = [
+        click.option("--modes", type=int, default=None, help="Beam modes kept. [default: 10]"),
+        click.option("--dt", type=float, default=None, help="Time step, s. [default: 0.0005]"),
+        click.option("--section-spacing", type=float, default=None,
+                     help="Spacing of the sections searched for the COP, m. [default: 0.05]"),
+        click.option("--damping-moment", is_flag=True, default=False,
+                     help="Include the moment of the beam's damping forces in Eq. 16."),
+    ]
+    for o in reversed(opts):
+        f = o(f)
+    return f
+
+
+def road_options(f):
+    opts = [
+        click.option("--road", type=click.Choice(ROAD_CHOICES, case_sensitive=False),
+                     default="smooth", show_default=True,
+                     help="Smooth, or an ISO 8608 class with random phases."),
+        click.option("--seed", type=int, default=0, show_default=True,
+                     help="Seed of the random road profile."),
+        click.option("--profile", "profile_file", type=click.Path(dir_okay=False), default=None,
+                     help="Road profile CSV with columns x_m, r_m (m, elevation positive up)."),
+        click.option("--approach", type=float, default=None,
+                     help="Front axle starts this far before the bridge, m. "
+                          "[default: 100 on a rough road, 0 on a smooth one]"),
+    ]
+    for o in reversed(opts):
+        f = o(f)
+    return f
+
+
+def _beam(span, mass_per_length, youngs_modulus, inertia, damping, bridge_file) -> Beam:
+    over = {k: v for k, v in dict(span=span, mass_per_length=mass_per_length,
+                                   youngs_modulus=youngs_modulus, inertia=inertia,
+                                   damping=damping).items() if v is not None}
+    if bridge_file is not None:
+        from assess.io.config import load_bridge
+
+        base = load_bridge(bridge_file)
+    else:
+        s = over.get("span", 25.0)
+        if s <= 0:
+            raise ConfigError(f"span = {s:g} m: must be a finite number > 0")
+        if float(s) in BEAM_PRESETS:
+            base = beam_preset(s)
+        else:
+            missing = [k for k in ("mass_per_length", "inertia") if k not in over]
+            if missing:
+                allowed = ", ".join(f"{p:g}" for p in BEAM_PRESETS)
+                raise ConfigError(
+                    f"span = {s:g} m is not a preset ({allowed} m): give "
+                    + " and ".join("--" + m.replace("_", "-") for m in missing)
+                )
+            return Beam(**over, name=f"{s:g} m beam")
+    if over:
+        changed = {k for k, v in over.items() if getattr(base, k) != v}
+        name = base.name if not changed else f"{over.get('span', base.span):g} m beam (custom)"
+        return dataclasses.replace(base, **over, name=name)
+    return base
+
+
+def _vehicle(vehicle_file):
+    if vehicle_file is None:
+        return ArticulatedTruck()
+    from assess.io.config import load_vehicle
+
+    return load_vehicle(vehicle_file)
+
+
+def _settings(modes, dt, section_spacing, damping_moment) -> Settings:
+    kw = {k: v for k, v in dict(modes=modes, dt=dt, section_spacing=section_spacing).items()
+          if v is not None}
+    return Settings(**kw, damping_moment=damping_moment)
+
+
+def _road(road, seed, profile_file, approach, beam, vehicle):
+    """(profile or None, approach, label)."""
+    if profile_file is not None:
+        from assess.io.config import load_profile_csv
+
+        prof = load_profile_csv(profile_file)
+        return prof, approach_for(prof, approach), f"profile {Path(profile_file).name}"
+    if road.lower() == "smooth":
+        return None, approach_for(None, approach), "smooth road"
+    app = approach if approach is not None else 100.0
+    app = approach_for(None, app)
+    length = vehicle.system().length
+    prof = iso8608_profile(road.upper(), -app - length - 1.0, beam.span + length + 1.0,
+                           np.random.default_rng(seed))
+    return prof, app, f"ISO 8608 class {road.upper()} road (seed {seed})"
+
+
+def _speed(speed_kmh: float) -> float:
+    if not speed_kmh > 0:
+        raise ConfigError(f"speed = {speed_kmh:g} km/h: must be > 0")
+    return kmh_to_ms(speed_kmh)
+
+
+# -- the root command ----------------------------------------------------------------------
+@click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
+@click.version_option(package_name="spanwise")
+def cli():
+    """Spanwise: full-length dynamic amplification of simply supported bridges.
+
+    Under a moving truck the largest total moment often occurs away from mid-span, at the
+    critical observation point (COP); the mid-span DAF then underestimates the full-length
+    FDAF, and a mid-span assessment must be multiplied by the safety coefficient FDAF/DAF.
+    Units at this interface: km/h, kN, kN m; SI inside.
+    """
+
+
+@cli.command()
+@bridge_options
+@vehicle_options
+@click.option("--section-spacing", type=float, default=0.05, show_default=True,
+              help="Section grid spacing, m.")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
+@click.option("--plot", type=click.Path(dir_okay=False), default=None,
+              help="Write the static envelope (Fig. 4) to this PNG.")
+def static(span, mass_per_length, youngs_modulus, inertia, damping, bridge_file, vehicle_file,
+           section_spacing, as_json, plot):
+    """Static envelope maximum, its location (static COP) and the mid-span maximum (Fig. 4)."""
+    beam = _beam(span, mass_per_length, youngs_modulus, inertia, damping, bridge_file)
+    vehicle = _vehicle(vehicle_file)
+    s = static_summary(vehicle, beam, section_spacing)
+    out = {
+        "span_m": beam.span,
+        "static_cop_m": round(s.static_cop, 6),
+        "static_max_Nm": s.static_max,
+        "static_max_mid_Nm": s.static_max_mid,
+        "difference_pct": s.difference_pct,
+        "cop_axle": s.cop_axle + 1,
+        "axle_loads_N": vehicle.system().static_loads.tolist(),
+    }
+    if plot:
+        from assess.io.plots import plot_static
+
+        plot_static(s, plot)
+    if as_json:
+        click.echo(json.dumps(out))
+        return
+    loads = ", ".join(f"{p / KN:.1f}" for p in vehicle.system().static_loads)
+    click.echo(f"Static envelope: {beam.name or f'{beam.span:g} m beam'}, "
+               f"{vehicle.system().name}")
+    click.echo(f"  axle loads            {loads} kN")
+    click.echo(f"  mid-span maximum      {s.static_max_mid / KN:10.1f} kN m at "
+               f"{beam.span / 2:.2f} m")
+    click.echo(f"  envelope maximum      {s.static_max / KN:10.1f} kN m at {s.static_cop:.2f} m "
+               f"(static COP, axle {s.cop_axle + 1} over it)")
+    click.echo(f"  difference            {s.difference_pct:10.2f} %")
+    if plot:
+        click.echo(f"  plot                  {plot}")
+
+
+def crossing_json(m, crossing, road_label, seed) -> dict:
+    return {
+        "daf": m.daf, "fdaf": m.fdaf, "cop_m": round(m.cop, 6),
+        "static_cop_m": round(m.static_cop, 6), "static_max_mid_Nm": m.static_max_mid,
+        "static_max_Nm": m.static_max, "max_total_mid_Nm": m.max_total_mid,
+        "max_total_Nm": m.max_total, "safety_coefficient": m.safety_coefficient,
+        "di_daf_pct": m.di_daf_pct, "di_fdaf_pct": m.di_fdaf_pct,
+        "di_difference_pct": m.di_difference_pct, "uplift_steps": m.uplift_steps,
+        "time_of_max_s": m.time_of_max, "front_axle_at_max_m": m.front_axle_at_max,
+        "modes": crossing.settings.modes, "dt_s": crossing.settings.dt,
+        "section_spacing_m": crossing.settings.section_spacing,
+        "speed_kmh": ms_to_kmh(crossing.speed), "span_m": crossing.beam.span,
+        "approach_m": crossing.approach, "road": road_label, "seed": seed,
+        "damping_moment": crossing.settings.damping_moment,
+    }
+
+
+@cli.command()
+@bridge_options
+@vehicle_options
+@click.option("--speed", type=float, default=90.0, show_default=True, help="Speed, km/h.")
+@road_options
+@settings_options
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
+@click.option("--plot", type=click.Path(dir_okay=False), default=None,
+              help="Write the normalised bending moment over (section, vehicle position) "
+                   "with the COP (Fig. 5) to this PNG.")
+def crossing(span, mass_per_length, youngs_modulus, inertia, damping, bridge_file, vehicle_file,
+             speed, road, seed, profile_file, approach, modes, dt, section_spacing,
+             damping_moment, as_json, plot):
+    """One crossing: DAF, FDAF, COP and the safety coefficient FDAF/DAF."""
+    beam = _beam(span, mass_per_length, youngs_modulus, inertia, damping, bridge_file)
+    vehicle = _vehicle(vehicle_file)
+    settings = _settings(modes, dt, section_spacing, damping_moment)
+    prof, app, label = _road(road, seed, profile_file, approach, beam, vehicle)
+    c = simulate(vehicle, beam, _speed(speed), prof, app, settings)
+    m = c.metrics()
+    if plot:
+        from assess.io.plots import plot_crossing
+
+        plot_crossing(c, plot)
+    if as_json:
+        click.echo(json.dumps(crossing_json(m, c, label, seed if prof is not None else None)))
+        return
+    echo = click.echo
+    echo(f"Crossing: {beam.name or f'{beam.span:g} m beam'}, {c.system.vehicle.name}, "
+         f"{speed:g} km/h, {label}")
+    echo(f"  modes {settings.modes}, dt {settings.dt:g} s, sections every "
+         f"{settings.section_spacing:g} m, approach {app:g} m")
+    echo("")
+    echo(f"  {'':22s}{'mid-span':>14s}   full length")
+    echo(f"  {'max static moment':22s}{m.static_max_mid / KN:9.1f} kN m   "
+         f"{m.static_max / KN:.1f} kN m at {m.static_cop:.2f} m (static COP)")
+    echo(f"  {'max total moment':22s}{m.max_total_mid / KN:9.1f} kN m   "
+         f"{m.max_total / KN:.1f} kN m at {m.cop:.2f} m (COP)")
+    echo(f"  {'amplification':22s}{'DAF ' + format(m.daf, '.3f'):>14s}   FDAF {m.fdaf:.3f}")
+    echo(f"  {'dynamic increment':22s}{m.di_daf_pct:12.2f} %   {m.di_fdaf_pct:.2f} %"
+         f"  (difference {m.di_difference_pct:.2f} %)")
+    echo(f"  {'safety coefficient':22s}FDAF/DAF = {m.safety_coefficient:.4f}")
+    echo(f"  {'tyre uplift':22s}{m.uplift_steps} steps")
+    if plot:
+        echo(f"  {'plot':22s}{plot}")
+
+
+@cli.command()
+@bridge_options
+@vehicle_options
+@click.option("--speeds", default="50:150:1", show_default=True,
+              help="Speeds, km/h: start:stop:step (stop included) or a comma list.")
+@road_options
+@settings_options
+@click.option("--csv", "csv_file", type=click.Path(dir_okay=False), default=None,
+              help="Write one row per speed to this CSV.")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
+@click.option("--plot", type=click.Path(dir_okay=False), default=None,
+              help="Write DAF/FDAF and COP against speed (Fig. 6) to this PNG.")
+@click.option("--progress/--no-progress", default=None,
+              help="Progress bar on stderr [default: when stderr is a terminal].")
+def sweep(span, mass_per_length, youngs_modulus, inertia, damping, bridge_file, vehicle_file,
+          speeds, road, seed, profile_file, approach, modes, dt, section_spacing, damping_moment,
+          csv_file, as_json, plot, progress):
+    """DAF, FDAF and COP per speed over one road (Fig. 6)."""
+    from tqdm import tqdm
+
+    from assess.studies.speed import parse_speed_range, speed_sweep
+
+    beam = _beam(span, mass_per_length, youngs_modulus, inertia, damping, bridge_file)
+    vehicle = _vehicle(vehicle_file)
+    settings = _settings(modes, dt, section_spacing, damping_moment)
+    kmh = parse_speed_range(speeds)
+    for v in kmh:
+        _speed(v)
+    prof, app, label = _road(road, seed, profile_file, approach, beam, vehicle)
+    show = sys.stderr.isatty() if progress is None else progress
+    with tqdm(total=len(kmh), unit="crossing", disable=not show, file=sys.stderr) as bar:
+        rows = speed_sweep(vehicle, beam, [kmh_to_ms(v) for v in kmh], prof, app, settings,
+                           progress=bar.update)
+    table = [{"speed_kmh": ms_to_kmh(r.speed), "daf": r.daf, "fdaf": r.fdaf, "cop_m": r.cop,
+              "safety_coefficient": r.safety_coefficient,
+              "di_difference_pct": r.di_difference_pct, "uplift_steps": r.uplift_steps}
+             for r in rows]
+    fd = np.array([r.fdaf for r in rows])
+    da = np.array([r.daf for r in rows])
+    summary = {k: {"mean": float(a.mean()), "p95": float(np.percentile(a, 95)),
+                   "p99": float(np.percentile(a, 99))} for k, a in (("fdaf", fd), ("daf", da))}
+    if csv_file:
+        Path(csv_file).parent.mkdir(parents=True, exist_ok=True)
+        with open(csv_file, "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=list(table[0]))
+            w.writeheader()
+            w.writerows(table)
+    if plot:
+        from assess.io.plots import plot_sweep
+
+        plot_sweep(rows, beam.span, plot)
+    if as_json:
+        click.echo(json.dumps({"span_m": beam.span, "road": label, "rows": table,
+                               "summary": summary}))
+        return
+    click.echo(f"Speed sweep: {beam.name or f'{beam.span:g} m beam'}, {label}, "
+               f"{len(rows)} speeds")
+    click.echo(f"  {'km/h':>7s} {'DAF':>7s} {'FDAF':>7s} {'COP m':>7s} {'FDAF/DAF':>9s} "
+               f"{'DI diff %':>9s}")
+    for r in table:
+        click.echo(f"  {r['speed_kmh']:7.1f} {r['daf']:7.3f} {r['fdaf']:7.3f} {r['cop_m']:7.2f} "
+                   f"{r['safety_coefficient']:9.4f} {r['di_difference_pct']:9.2f}")
+    click.echo(f"  mean FDAF {summary['fdaf']['mean']:.3f} (95th pct {summary['fdaf']['p95']:.3f},"
+               f" 99th {summary['fdaf']['p99']:.3f}); mean DAF {summary['daf']['mean']:.3f} "
+               f"(95th pct {summary['daf']['p95']:.3f}, 99th {summary['daf']['p99']:.3f})")
+    for label_, f in (("csv", csv_file), ("plot", plot)):
+        if f:
+            click.echo(f"  {label_}: {f}")
+
+
+def _discover(group: click.Group) -> None:
+    """Add the commands other packages contribute through the ``spanwise.commands`` group."""
+    for ep in entry_points(group="spanwise.commands"):
+        if ep.name not in group.commands:
+            group.add_command(ep.load(), ep.name)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the CLI; exit 2 with one line on bad input."""
+    _discover(cli)
+    try:
+        rv = cli.main(args=argv, prog_name="spanwise", standalone_mode=False)
+    except click.exceptions.Exit as exc:
+        return exc.exit_code
+    except click.exceptions.Abort:
+        click.echo("spanwise: aborted", err=True)
+        return 130
+    except click.ClickException as exc:
+        click.echo(f"spanwise: error: {exc.format_message()}", err=True)
+        return 2
+    except SpanwiseError as exc:
+        click.echo(f"spanwise: error: {exc}", err=True)
+        return 2
+    return rv if isinstance(rv, int) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

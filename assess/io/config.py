@@ -1,0 +1,142 @@
+"""TOML descriptions of a bridge and a vehicle, validated with clear errors.
+
+A bridge file::
+
+    [bridge]
+    name = "25 m beam (Table 2)"
+    span = 25.0                # m
+    mass_per_length = 18358.0  # kg/m
+    youngs_modulus = 3.5e10    # Pa
+    inertia = 1.3901           # m^4
+    damping = 0.03             # ratio of critical
+
+A vehicle file has a ``[vehicle]`` table with ``type`` one of ``articulated-truck`` (the
+fields of :class:`assess.model.vehicle.ArticulatedTruck`, SI units; omitted ones keep Table 1
+values), ``moving-force`` (``loads`` in N, ``offsets`` in m) or ``quarter-car``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from assess.errors import ConfigError
+from assess.model.beam import Beam
+from assess.model.road import RoadProfile
+from assess.model.vehicle import ArticulatedTruck, MovingForce, QuarterCar
+
+__all__ = ["VEHICLE_TYPES", "load_bridge", "load_profile_csv", "load_vehicle"]
+
+VEHICLE_TYPES = {
+    "articulated-truck": ArticulatedTruck,
+    "moving-force": MovingForce,
+    "quarter-car": QuarterCar,
+}
+
+
+def _read_toml(path: str | Path, table: str) -> dict:
+    p = Path(path)
+    try:
+        with p.open("rb") as fh:
+            data = tomllib.load(fh)
+    except FileNotFoundError:
+        raise ConfigError(f"{table} file {p}: not found") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{table} file {p}: not valid TOML ({exc})") from None
+    if table not in data or not isinstance(data[table], dict):
+        raise ConfigError(f"{table} file {p}: needs a [{table}] table")
+    extra = sorted(set(data) - {table})
+    if extra:
+        raise ConfigError(f"{table} file {p}: unknown table(s) {', '.join(extra)}")
+    return data[table]
+
+
+def _build(cls, values: dict, where: str, skip=()):
+    names = {f.name: f for f in dataclasses.fields(cls) if not f.name.startswith("_")}
+    unknown = sorted(set(values) - set(names) - set(skip))
+    if unknown:
+        raise ConfigError(
+            f"{where}: unknown key(s) {', '.join(unknown)}; allowed are {', '.join(names)}"
+        )
+    kwargs = {}
+    for key, val in values.items():
+        if key in skip:
+            continue
+        default = names[key].default
+        if key == "name":
+            if not isinstance(val, str):
+                raise ConfigError(f"{where}.name = {val!r}: must be a string")
+        elif isinstance(default, tuple) or key in ("loads", "offsets"):
+            if not isinstance(val, list) or not all(
+                isinstance(v, int | float) and not isinstance(v, bool) for v in val
+            ):
+                raise ConfigError(f"{where}.{key} = {val!r}: must be a list of numbers")
+            val = tuple(float(v) for v in val)
+        elif isinstance(val, bool) or not isinstance(val, int | float):
+            raise ConfigError(f"{where}.{key} = {val!r}: must be a number")
+        else:
+            val = float(val)
+        kwargs[key] = val
+    try:
+        return cls(**kwargs)
+    except TypeError as exc:  # a required field is missing
+        raise ConfigError(f"{where}: {exc}") from None
+
+
+def load_bridge(path: str | Path) -> Beam:
+    """Read a bridge TOML file (module docstring) into a :class:`Beam`."""
+    values = _read_toml(path, "bridge")
+    for key in ("span", "mass_per_length"):
+        if key not in values:
+            raise ConfigError(f"bridge file {path}: bridge.{key} is required")
+    return _build(Beam, values, f"bridge file {path}: bridge")
+
+
+def load_vehicle(path: str | Path):
+    """Read a vehicle TOML file (module docstring) into a vehicle model."""
+    values = _read_toml(path, "vehicle")
+    kind = values.get("type", "articulated-truck")
+    if kind not in VEHICLE_TYPES:
+        raise ConfigError(
+            f"vehicle file {path}: vehicle.type = {kind!r}; allowed are "
+            + ", ".join(VEHICLE_TYPES)
+        )
+    return _build(VEHICLE_TYPES[kind], values, f"vehicle file {path}: vehicle", skip=("type",))
+
+
+def load_profile_csv(path: str | Path) -> RoadProfile:
+    """Read a road profile CSV with a header and columns ``x_m`` and ``r_m``.
+
+    ``x_m`` is measured from the left support in the direction of travel (negative on the
+    approach), ``r_m`` is the road elevation, positive upward; both in metres.
+    """
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except FileNotFoundError:
+        raise ConfigError(f"profile file {p}: not found") from None
+    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    if not lines:
+        raise ConfigError(f"profile file {p}: empty")
+    header = [h.strip() for h in lines[0].split(",")]
+    missing = [c for c in ("x_m", "r_m") if c not in header]
+    if missing:
+        raise ConfigError(
+            f"profile file {p}: missing column(s) {', '.join(missing)} in header "
+            f"{','.join(header)!r}; need x_m and r_m (metres)"
+        )
+    ix, ir = header.index("x_m"), header.index("r_m")
+    x, r = [], []
+    for k, line in enumerate(lines[1:], start=2):
+        cells = [c.strip() for c in line.split(",")]
+        try:
+            x.append(float(cells[ix]))
+            r.append(float(cells[ir]))
+        except (IndexError, ValueError):
+            raise ConfigError(
+                f"profile file {p}: data line {k}: x_m and r_m must be numbers, got {line!r}"
+            ) from None
+    return RoadProfile(np.array(x), np.array(r), name=p.name)

@@ -1,0 +1,104 @@
+"""Figures in the style of the paper (Figs. 4-6). matplotlib, Agg backend, PNG files."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from assess.model.crossing import Crossing, StaticSummary  # noqa: E402
+from assess.model.moment import section_grid, static_envelope  # noqa: E402
+from assess.studies.speed import SweepRow  # noqa: E402
+from assess.units import ms_to_kmh  # noqa: E402
+
+__all__ = ["plot_crossing", "plot_static", "plot_sweep"]
+
+
+def _save(fig, path: str | Path) -> Path:
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(p, dpi=130, bbox_inches="tight")
+    plt.close(fig)
+    return p
+
+
+def plot_static(summary: StaticSummary, path: str | Path, title: str = "") -> Path:
+    """Static envelope along the span with the static COP and mid-span (Fig. 4)."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    x, env = summary.sections, summary.envelope / 1e3
+    ax.plot(x, env, "k-", label="static envelope")
+    L = x[-1]
+    ax.axvline(L / 2, color="0.5", ls="--", lw=0.8, label="mid-span")
+    ax.axvline(summary.static_cop, color="C3", ls=":",
+               label=f"static COP {summary.static_cop:.2f} m")
+    ax.set_xlabel("section x (m)")
+    ax.set_ylabel("maximum static moment (kN m)")
+    ax.set_title(title or f"Static envelope: {summary.difference_pct:.2f} % above mid-span")
+    ax.set_ylim(0, env.max() * 1.1)
+    ax.legend(loc="lower center")
+    ax.grid(alpha=0.3)
+    return _save(fig, path)
+
+
+def plot_crossing(crossing: Crossing, path: str | Path, title: str = "") -> Path:
+    """Normalised bending moment over (section, vehicle position) with the COP (Fig. 5),
+    and the total and static envelopes along the span."""
+    m = crossing.metrics()
+    L = crossing.beam.span
+    xs = section_grid(L, max(crossing.settings.section_spacing, L / 250))
+    n_t = crossing.time.size
+    stride = max(1, n_t // 1500)
+    sel = slice(None, None, stride)
+    M = crossing.total_moment(xs)[sel] / m.static_max_mid
+    front = -crossing.approach + crossing.speed * crossing.time[sel]
+    on = (front >= 0) & (front <= L + crossing.system.vehicle.length)
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(12, 4.6), gridspec_kw={"width_ratios": [3, 2]})
+    cs = a1.contourf(xs, front[on], M[on], levels=30, cmap="viridis")
+    fig.colorbar(cs, ax=a1, label="M(x, t) / max static M(L/2)")
+    a1.axvline(m.cop, color="w", ls=":", lw=1.2)
+    a1.axhline(m.front_axle_at_max, color="w", ls=":", lw=1.2)
+    a1.plot([m.cop], [m.front_axle_at_max], "r+", ms=12, mew=2, label=f"COP {m.cop:.2f} m")
+    a1.set_xlabel("section x (m)")
+    a1.set_ylabel("front-axle position (m)")
+    a1.legend(loc="upper left")
+    env_tot = crossing.total_moment(xs).max(axis=0) / m.static_max_mid
+    v = crossing.system.vehicle
+    env_st, _ = static_envelope(xs, v.static_loads, v.axle_offsets, L)
+    a2.plot(xs, env_tot, "k-", label="total (dynamic) envelope")
+    a2.plot(xs, env_st / m.static_max_mid, "k--", label="static envelope")
+    a2.axvline(L / 2, color="0.5", ls="--", lw=0.8)
+    a2.axvline(m.cop, color="C3", ls=":", label=f"COP {m.cop:.2f} m")
+    a2.set_ylim(0.6, max(env_tot.max(), 1.0) * 1.05)
+    a2.set_xlim(0, L)
+    a2.set_xlabel("section x (m)")
+    a2.set_ylabel("max over crossing / max static M(L/2)")
+    a2.legend(loc="lower center", fontsize=8)
+    a2.grid(alpha=0.3)
+    fig.suptitle(title or (f"{crossing.beam.span:g} m beam, {ms_to_kmh(crossing.speed):.0f} km/h, "
+                           f"{crossing.road.name}: "
+                           f"DAF {m.daf:.3f}, FDAF {m.fdaf:.3f}, COP {m.cop:.2f} m"))
+    return _save(fig, path)
+
+
+def plot_sweep(rows: Sequence[SweepRow], span: float, path: str | Path, title: str = "") -> Path:
+    """DAF (dotted) and FDAF (solid) against speed, and the COP against speed (Fig. 6)."""
+    v = np.array([ms_to_kmh(r.speed) for r in rows])
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 7), sharex=True)
+    a1.plot(v, [r.fdaf for r in rows], "k-", label="FDAF")
+    a1.plot(v, [r.daf for r in rows], "k:", label="DAF")
+    a1.set_ylabel("amplification factor")
+    a1.legend()
+    a1.grid(alpha=0.3)
+    a2.plot(v, [r.cop for r in rows], "k.-", ms=3)
+    a2.axhline(span / 2, color="0.5", ls="--", lw=0.8)
+    a2.set_ylabel("COP (m)")
+    a2.set_xlabel("speed (km/h)")
+    a2.set_ylim(0, span)
+    a2.grid(alpha=0.3)
+    fig.suptitle(title or f"Influence of speed, {span:g} m beam")
+    return _save(fig, path)

@@ -1,0 +1,282 @@
+"""One crossing: a vehicle at constant speed over the beam, and what it produces.
+
+A crossing starts with the front axle at x = -approach in static equilibrium on the road
+under it (the beam at rest) and ends when the last axle leaves the span. Its outputs (time,
+axle positions, tyre forces, modal coordinates and their rates) are stored on the time grid;
+moments on any section grid are computed from them on request (Eqs. 14-16).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from assess.errors import ConfigError, check_positive
+from assess.model.beam import Beam
+from assess.model.interaction import (
+    CoupledSystem,
+    IntegrationResult,
+    coupled_system,
+    integrate_fast,
+    integrate_reference,
+)
+from assess.model.moment import (
+    field_maximum,
+    field_maximum_reference,
+    inertial_coefficients,
+    section_grid,
+    static_envelope,
+    static_moment,
+)
+from assess.model.road import RoadProfile, smooth_road
+from assess.model.settings import DEFAULT_SETTINGS, Settings, check_time_step
+
+__all__ = ["Crossing", "CrossingMetrics", "DEFAULT_APPROACH", "StaticSummary", "simulate",
+           "static_summary"]
+
+DEFAULT_APPROACH = 100.0  # m, on a rough road; a smooth road needs none (see approach_for)
+MAX_SPEED = 100.0  # m/s (360 km/h): beyond any road vehicle
+
+
+def approach_for(road: RoadProfile | None, approach: float | None) -> float:
+    """The approach length, m: as given, else 100 m on a rough road and 0 on a smooth one
+    (a vehicle in equilibrium on a smooth road has nothing to settle from)."""
+    if approach is not None:
+        return check_positive("approach", approach, "m", allow_zero=True)
+    return 0.0 if road is None or road.is_smooth else DEFAULT_APPROACH
+
+
+@dataclass(frozen=True)
+class StaticSummary:
+    """The static envelope of a vehicle on a beam (Figs. 3-4)."""
+
+    sections: np.ndarray  # (n_x,) m
+    envelope: np.ndarray  # (n_x,) N m
+    governing_axle: np.ndarray  # (n_x,) index of the axle over each section at its maximum
+    static_cop: float  # m: section of the envelope maximum
+    static_max: float  # N m: envelope maximum
+    static_max_mid: float  # N m: maximum static moment at mid-span
+    cop_axle: int  # axle over the static COP at its maximum
+
+    @property
+    def difference_pct(self) -> float:
+        """How far the envelope maximum exceeds the mid-span maximum, %."""
+        return 100.0 * (self.static_max / self.static_max_mid - 1.0)
+
+
+def static_summary(vehicle, beam: Beam, section_spacing: float = 0.05) -> StaticSummary:
+    """Static envelope, static COP and mid-span maximum of ``vehicle`` on ``beam``."""
+    v = vehicle.system()
+    xs = section_grid(beam.span, section_spacing)
+    env, axle = static_envelope(xs, v.static_loads, v.axle_offsets, beam.span)
+    k = int(np.argmax(env))
+    return StaticSummary(xs, env, axle, float(xs[k]), float(env[k]),
+                         float(env[(len(xs) - 1) // 2]), int(axle[k]))
+
+
+@dataclass(frozen=True)
+class CrossingMetrics:
+    """Per-crossing indicators (DESIGN.md, "Words")."""
+
+    daf: float
+    fdaf: float
+    cop: float  # m
+    time_of_max: float  # s
+    front_axle_at_max: float  # m, front-axle position when the FDAF maximum occurs
+    static_cop: float  # m
+    static_max: float  # N m, static envelope maximum
+    static_max_mid: float  # N m
+    max_total: float  # N m, max over x and t of M
+    max_total_mid: float  # N m, max over t of M(L/2, t)
+    uplift_steps: int
+
+    @property
+    def safety_coefficient(self) -> float:
+        """FDAF / DAF (section 4, last paragraph)."""
+        return self.fdaf / self.daf
+
+    @property
+    def di_daf_pct(self) -> float:
+        return 100.0 * (self.daf - 1.0)
+
+    @property
+    def di_fdaf_pct(self) -> float:
+        return 100.0 * (self.fdaf - 1.0)
+
+    @property
+    def di_difference_pct(self) -> float:
+        """DI(FDAF) - DI(DAF), percentage points."""
+        return self.di_fdaf_pct - self.di_daf_pct
+
+
+@dataclass(frozen=True, eq=False)
+class Crossing:
+    """The result of :func:`simulate`; moments are computed lazily on request."""
+
+    system: CoupledSystem
+    speed: float  # m/s
+    approach: float  # m
+    settings: Settings
+    road: RoadProfile
+    result: IntegrationResult
+
+    # -- time and positions ------------------------------------------------------------
+    @property
+    def beam(self) -> Beam:
+        return self.system.beam
+
+    @property
+    def time(self) -> np.ndarray:
+        """t_n, s, shape (n_t,)."""
+        return self.settings.dt * np.arange(self.result.z.shape[0])
+
+    @property
+    def x0(self) -> np.ndarray:
+        """Axle positions at t = 0, m."""
+        return -self.approach - self.system.vehicle.axle_offsets
+
+    def axle_positions(self) -> np.ndarray:
+        """x_i(t_n), m, shape (n_t, n_axles)."""
+        return self.x0[None, :] + self.speed * self.time[:, None]
+
+    @property
+    def tyre_forces(self) -> np.ndarray:
+        """F_ti(t_n), N, shape (n_t, n_axles)."""
+        return self.result.tyre_forces
+
+    @property
+    def modal_displacement(self) -> np.ndarray:
+        return self.result.z[:, self.system.vehicle.n_dof:]
+
+    @property
+    def modal_velocity(self) -> np.ndarray:
+        return self.result.zd[:, self.system.vehicle.n_dof:]
+
+    @property
+    def modal_acceleration(self) -> np.ndarray:
+        return self.result.zdd[:, self.system.vehicle.n_dof:]
+
+    @property
+    def vehicle_displacement(self) -> np.ndarray:
+        return self.result.z[:, : self.system.vehicle.n_dof]
+
+    @cached_property
+    def modal_load(self) -> np.ndarray:
+        """q_j'' (+ 2 zeta omega_j q_j' with the damping moment), the factor of Eq. 16."""
+        a = self.modal_acceleration
+        if self.settings.damping_moment:
+            a = a + 2.0 * self.beam.damping * self.system.omega * self.modal_velocity
+        return a
+
+    # -- fields on any section grid ----------------------------------------------------
+    def _S(self, x: np.ndarray) -> np.ndarray:
+        j = np.arange(1, self.system.modes + 1)
+        return np.sin(np.outer(np.asarray(x, float), j) * math.pi / self.beam.span)
+
+    def quasi_static_moment(self, x) -> np.ndarray:
+        """M_R(x, t_n), N m, shape (n_t, n_x) (Eq. 15)."""
+        return static_moment(np.atleast_1d(x), self.tyre_forces, self.axle_positions(),
+                             self.beam.span)
+
+    def inertial_moment(self, x) -> np.ndarray:
+        """M_mu(x, t_n), N m, shape (n_t, n_x) (Eq. 16)."""
+        kappa = inertial_coefficients(self.beam.mass_per_length, self.beam.span,
+                                      self.system.modes)
+        return -(self.modal_load * kappa) @ self._S(np.atleast_1d(x)).T
+
+    def total_moment(self, x) -> np.ndarray:
+        """M(x, t_n) = M_R + M_mu, N m, shape (n_t, n_x) (Eq. 14)."""
+        return self.quasi_static_moment(x) + self.inertial_moment(x)
+
+    def static_moment(self, x) -> np.ndarray:
+        """M_s(x, t_n): the static axle loads at the same positions, N m, shape (n_t, n_x)."""
+        return static_moment(np.atleast_1d(x), self.system.vehicle.static_loads,
+                             self.axle_positions(), self.beam.span)
+
+    def deflection(self, x) -> np.ndarray:
+        """y(x, t_n), m, positive downward, shape (n_t, n_x) (Eq. 11)."""
+        return self.modal_displacement @ self._S(np.atleast_1d(x)).T
+
+    # -- indicators --------------------------------------------------------------------
+    def metrics(self, method: str = "fast") -> CrossingMetrics:
+        """DAF, FDAF, COP and the rest on the settings' section grid."""
+        beam, s = self.beam, self.settings
+        xs = section_grid(beam.span, s.section_spacing)
+        kappa = inertial_coefficients(beam.mass_per_length, beam.span, self.system.modes)
+        finder = field_maximum if method == "fast" else field_maximum_reference
+        best, g, t_best, mid, _ = finder(xs, beam.span, kappa, self.x0, self.speed, s.dt,
+                                         self.tyre_forces, self.modal_load)
+        v = self.system.vehicle
+        env, axle = static_envelope(xs, v.static_loads, v.axle_offsets, beam.span)
+        k = int(np.argmax(env))
+        ref = float(env[(len(xs) - 1) // 2])
+        return CrossingMetrics(
+            daf=mid / ref, fdaf=best / ref, cop=float(xs[g]), time_of_max=t_best,
+            front_axle_at_max=float(-self.approach + self.speed * t_best),
+            static_cop=float(xs[k]), static_max=float(env[k]), static_max_mid=ref,
+            max_total=best, max_total_mid=mid, uplift_steps=self.result.uplift_steps,
+        )
+
+
+def simulate(
+    vehicle,
+    beam: Beam,
+    speed: float,
+    road: RoadProfile | None = None,
+    approach: float | None = None,
+    settings: Settings = DEFAULT_SETTINGS,
+    method: str = "fast",
+) -> Crossing:
+    """Simulate one crossing.
+
+    Parameters
+    ----------
+    vehicle
+        Any vehicle model with ``system()`` (:mod:`assess.model.vehicle`).
+    beam : Beam
+    speed : float
+        c, m/s (> 0).
+    road : RoadProfile, optional
+        Smooth when omitted. Must cover every axle from start to finish.
+    approach : float, optional
+        Distance of the front axle before the left support at t = 0, m (see
+        :func:`approach_for` for the default).
+    settings : Settings
+    method : {'fast', 'reference'}
+        The compiled kernel or the plain numpy reference implementation.
+
+    Returns
+    -------
+    Crossing
+    """
+    speed = check_positive("speed", speed, "m/s")
+    if speed > MAX_SPEED:
+        raise ConfigError(f"speed = {speed:g} m/s: must be at most {MAX_SPEED:g} m/s (360 km/h)")
+    if method not in ("fast", "reference"):
+        raise ConfigError(f"method = {method!r}: allowed are 'fast' and 'reference'")
+    approach = approach_for(road, approach)
+    road = road if road is not None else smooth_road()
+    v = vehicle.system()
+    sys = coupled_system(v, beam, settings.modes)
+    check_time_step(settings.dt, float(sys.omega[-1]), settings.modes)
+    dt, theta = settings.dt, settings.theta
+    duration = (approach + beam.span + v.length) / speed
+    n_steps = int(math.ceil(duration / dt - 1e-9))
+    if n_steps > 20_000_000:
+        raise ConfigError(
+            f"speed = {speed:g} m/s with dt = {dt:g} s needs {n_steps} steps: too many (max 2e7)"
+        )
+    offs = v.axle_offsets
+    x0 = -approach - offs
+    road.check_covers(float(x0[-1]), float(x0[0] + speed * n_steps * dt))
+    t = dt * np.arange(n_steps + 1)
+    x_n = x0[None, :] + speed * t[:, None]
+    x_th = x0[None, :] + speed * (t[:-1, None] + theta * dt)
+    r_n = road.elevation(x_n)
+    r_th = road.elevation(x_th)
+    integrate = integrate_fast if method == "fast" else integrate_reference
+    res = integrate(sys, float(-approach), speed, dt, n_steps, r_n, r_th, theta)
+    return Crossing(sys, speed, approach, settings, road, res)

@@ -1,0 +1,518 @@
+"""The coupled vehicle-beam system and its Wilson-theta integration (sections 2.3, App. B).
+
+Unknowns z = {u ; q}: the vehicle's coordinates u (Eq. 3) followed by the beam's modal
+coordinates q_1..q_N (Eq. 11), all measured from static equilibrium on a rigid flat road.
+
+Tyre i (Eq. 5, read with ERRATA.md) at x_i(t) = x_0 - d_i + c t carries the total force
+
+    F_ti = max(0, P_i + k_ti (y_i - w_i + r_i)),   w_i = sum_j phi_ij q_j,
+    phi_ij = eps_i sin(j pi x_i / L)                                  (Eqs. 11, 13)
+
+so the compression is measured from the static state. While every tyre is in contact the
+system is linear with a stiffness that moves with the axles. With the beam's modal equations
+(Eq. 12) multiplied by the modal mass m_b = mu L / 2 the coupled matrices are symmetric:
+
+    M_z = diag(M, m_b I),  C_z = diag(C, m_b 2 zeta omega_j),  K_z = diag(K, m_b omega_j^2)
+    K_z(t) = K_z + sum_{i in contact} k_ti g_i g_i^T,   g_i = e_{dof(i)} - phi_i
+    f(t)   = sum_{i in contact} (P_i phi_i - k_ti r_i g_i) + sum_{i lifted} P_i e_{dof(i)}
+
+A lifted tyre transmits nothing: the beam loses its load and the axle its support (gravity
+acts on it unopposed). Contact is found by an active-set iteration inside each step.
+
+Wilson-theta (Appendix B, beta = 1/6, gamma = 1/2): Eq. B1 is imposed at
+t_n + theta dt with the matrices and loads evaluated at the axle positions of that instant,
+Eqs. B2-B3 give displacement and velocity there, B4 interpolates the acceleration back to
+t_{n+1} and B5-B6 complete the step.
+
+Two implementations of the same step live here: :func:`integrate_reference` assembles the
+full matrices and solves them with numpy (the plain, readable one), and
+:func:`integrate_fast` (numba) uses the structure - a constant block-diagonal matrix plus
+one rank-one term per tyre - through the Sherman-Morrison-Woodbury identity. Tests hold them
+to agree to 1e-9.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from assess.model.beam import Beam
+from assess.model.vehicle import VehicleSystem
+
+__all__ = ["CoupledSystem", "IntegrationResult", "coupled_system", "integrate_fast",
+           "integrate_reference"]
+
+MAX_CONTACT_ITERATIONS = 12
+
+
+@dataclass(frozen=True, eq=False)
+class CoupledSystem:
+    """Constant parts of the coupled equations (module docstring)."""
+
+    vehicle: VehicleSystem
+    beam: Beam
+    modes: int
+    omega: np.ndarray  # (N,) rad/s
+    modal_mass: float  # m_b, kg
+    c_b: np.ndarray  # (N,) m_b 2 zeta omega_j
+    k_b: np.ndarray  # (N,) m_b omega_j^2
+
+    @property
+    def n(self) -> int:
+        return self.vehicle.n_dof + self.modes
+
+
+def coupled_system(vehicle: VehicleSystem, beam: Beam, modes: int) -> CoupledSystem:
+    omega = beam.natural_frequencies(modes)
+    mb = beam.modal_mass
+    return CoupledSystem(vehicle, beam, int(modes), omega, mb,
+                         mb * 2.0 * beam.damping * omega, mb * omega**2)
+
+
+@dataclass(frozen=True, eq=False)
+class IntegrationResult:
+    """State history on the time grid t_n = n dt, n = 0..n_steps."""
+
+    z: np.ndarray  # (n_t, n) displacements
+    zd: np.ndarray  # (n_t, n) velocities
+    zdd: np.ndarray  # (n_t, n) accelerations
+    tyre_forces: np.ndarray  # (n_t, n_axles) F_ti, N
+    uplift_steps: int  # steps at whose theta-instant at least one tyre was off the road
+    contact_iterations: int  # total active-set re-solves (0 when contact never changes)
+
+
+def _shapes(x: np.ndarray, L: float, N: int) -> np.ndarray:
+    """phi[i, j] = eps_i sin((j+1) pi x_i / L) (Eqs. 11, 13)."""
+    on = (x >= 0.0) & (x <= L)
+    j = np.arange(1, N + 1)
+    return np.where(on[:, None], np.sin(np.outer(x, j) * math.pi / L), 0.0)
+
+
+def initial_state(sys: CoupledSystem, r0: np.ndarray, x0: np.ndarray) -> np.ndarray:
+    """Static equilibrium of the vehicle on the road under its axles at the start.
+
+    The beam is at rest (no axle on it yet, or only on a support); the vehicle's coordinates
+    solve (K + sum k_t e e^T) u = -sum k_t r e (all tyres in contact).
+    """
+    v = sys.vehicle
+    z0 = np.zeros(sys.n)
+    if v.n_dof == 0:
+        return z0
+    phi = _shapes(x0, sys.beam.span, sys.modes)
+    Kt = v.stiffness.copy()
+    f = np.zeros(v.n_dof)
+    for i, dof in enumerate(v.axle_dof):
+        if dof >= 0:
+            Kt[dof, dof] += v.tyre_stiffness[i]
+            f[dof] -= v.tyre_stiffness[i] * r0[i]
+    if np.any(phi != 0.0):  # an axle already on the span: solve the coupled statics
+        K = _stiffness(sys, phi, np.ones(v.n_axles, bool))
+        F = _load(sys, phi, r0, np.ones(v.n_axles, bool))
+        return np.linalg.solve(K, F)
+    z0[: v.n_dof] = np.linalg.solve(Kt, f)
+    return z0
+
+
+# ------------------------------------------------------------------------------------------
+# The plain reference implementation: assemble, solve, repeat.
+# ------------------------------------------------------------------------------------------
+def _mass_damping(sys: CoupledSystem) -> tuple[np.ndarray, np.ndarray]:
+    v, nv = sys.vehicle, sys.vehicle.n_dof
+    M = np.zeros((sys.n, sys.n))
+    C = np.zeros((sys.n, sys.n))
+    M[:nv, :nv] = v.mass
+    C[:nv, :nv] = v.damping
+    M[nv:, nv:] = sys.modal_mass * np.eye(sys.modes)
+    C[nv:, nv:] = np.diag(sys.c_b)
+    return M, C
+
+
+def _g(sys: CoupledSystem, phi: np.ndarray, i: int) -> np.ndarray:
+    nv = sys.vehicle.n_dof
+    g = np.zeros(sys.n)
+    dof = sys.vehicle.axle_dof[i]
+    if dof >= 0:
+        g[dof] = 1.0
+    g[nv:] = -phi[i]
+    return g
+
+
+def _stiffness(sys: CoupledSystem, phi: np.ndarray, contact: np.ndarray) -> np.ndarray:
+    v, nv = sys.vehicle, sys.vehicle.n_dof
+    K = np.zeros((sys.n, sys.n))
+    K[:nv, :nv] = v.stiffness
+    K[nv:, nv:] = np.diag(sys.k_b)
+    for i in range(v.n_axles):
+        if contact[i] and v.tyre_stiffness[i] > 0.0:
+            g = _g(sys, phi, i)
+            K += v.tyre_stiffness[i] * np.outer(g, g)
+    return K
+
+
+def _load(sys: CoupledSystem, phi: np.ndarray, r: np.ndarray, contact: np.ndarray) -> np.ndarray:
+    v, nv = sys.vehicle, sys.vehicle.n_dof
+    F = np.zeros(sys.n)
+    for i in range(v.n_axles):
+        dof = v.axle_dof[i]
+        if contact[i]:
+            F[nv:] += v.static_loads[i] * phi[i]
+            F -= v.tyre_stiffness[i] * r[i] * _g(sys, phi, i)
+        elif dof >= 0:
+            F[dof] += v.static_loads[i]
+    return F
+
+
+def _tyre_forces(sys: CoupledSystem, z: np.ndarray, phi: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """P_i + k_ti (y_i - w_i + r_i), unclipped (Eq. 5)."""
+    v, nv = sys.vehicle, sys.vehicle.n_dof
+    w = phi @ z[nv:]
+    y = np.array([z[d] if d >= 0 else 0.0 for d in v.axle_dof])
+    return v.static_loads + v.tyre_stiffness * (y - w + r)
+
+
+def integrate_reference(
+    sys: CoupledSystem,
+    x_front0: float,
+    speed: float,
+    dt: float,
+    n_steps: int,
+    r_n: np.ndarray,
+    r_theta: np.ndarray,
+    theta: float = 1.4,
+) -> IntegrationResult:
+    """Integrate the crossing with full matrices (numpy). See the module docstring.
+
+    Parameters
+    ----------
+    x_front0 : float
+        Front-axle position at t = 0, m.
+    speed : float
+        c, m/s.
+    r_n : ndarray, shape (n_steps + 1, n_axles)
+        Road elevation under each axle at t_n, m.
+    r_theta : ndarray, shape (n_steps, n_axles)
+        Road elevation under each axle at t_n + theta dt, m.
+    """
+    v, L, N = sys.vehicle, sys.beam.span, sys.modes
+    M, C = _mass_damping(sys)
+    tau = theta * dt
+    offs = v.axle_offsets
+    n_t = n_steps + 1
+    Z = np.zeros((n_t, sys.n))
+    Zd = np.zeros((n_t, sys.n))
+    Zdd = np.zeros((n_t, sys.n))
+    Ft = np.zeros((n_t, v.n_axles))
+
+    x = x_front0 - offs
+    phi = _shapes(x, L, N)
+    contact = np.ones(v.n_axles, bool)
+    Z[0] = initial_state(sys, r_n[0], x)
+    K = _stiffness(sys, phi, contact)
+    Zdd[0] = np.linalg.solve(M, _load(sys, phi, r_n[0], contact) - K @ Z[0])
+    Ft[0] = np.maximum(_tyre_forces(sys, Z[0], phi, r_n[0]), 0.0)
+    uplift = 0
+    iterations = 0
+    for n in range(n_steps):
+        d, vel, a = Z[n], Zd[n], Zdd[n]
+        x_th = x_front0 + speed * (n * dt + tau) - offs
+        phi_th = _shapes(x_th, L, N)
+        d_pred = d + tau * vel + tau**2 / 3.0 * a  # (B2) without its a_theta term
+        v_pred = vel + 0.5 * tau * a  # (B3) without its a_theta term
+        for _ in range(MAX_CONTACT_ITERATIONS):
+            K = _stiffness(sys, phi_th, contact)
+            S = M + 0.5 * tau * C + tau**2 / 6.0 * K  # (B1) with (B2)-(B3) substituted
+            rhs = _load(sys, phi_th, r_theta[n], contact) - C @ v_pred - K @ d_pred
+            a_th = np.linalg.solve(S, rhs)
+            f = _tyre_forces(sys, d_pred + tau**2 / 6.0 * a_th, phi_th, r_theta[n])
+            new = f > 0.0
+            if np.array_equal(new, contact):
+                break
+            contact = new
+            iterations += 1
+        if not contact.all():
+            uplift += 1
+        a1 = (1.0 - 1.0 / theta) * a + a_th / theta  # (B4)
+        Z[n + 1] = d + dt * vel + dt**2 / 3.0 * a + dt**2 / 6.0 * a1  # (B5), beta = 1/6
+        Zd[n + 1] = vel + 0.5 * dt * (a + a1)  # (B6), gamma = 1/2
+        Zdd[n + 1] = a1
+        x1 = x_front0 + speed * (n + 1) * dt - offs
+        f1 = _tyre_forces(sys, Z[n + 1], _shapes(x1, L, N), r_n[n + 1])
+        Ft[n + 1] = np.where(contact, np.maximum(f1, 0.0), 0.0)
+    return IntegrationResult(Z, Zd, Zdd, Ft, uplift, iterations)
+
+
+# ------------------------------------------------------------------------------------------
+# The fast implementation: the same step through Woodbury's identity, compiled.
+# ------------------------------------------------------------------------------------------
+@numba.njit(cache=True, fastmath=False, boundscheck=False)
+def _modal_shapes(x, L, N, phi, ang, resync, s_prev, c_prev, sd, cd):
+    """phi[i, :] = eps_i sin(j pi x_i / L). Angles advance by a fixed rotation each call
+    (s_prev, c_prev hold sin/cos of the base angle); every call with ``resync`` recomputes
+    them exactly so rounding cannot accumulate."""
+    n_ax = x.shape[0]
+    for i in range(n_ax):
+        if resync:
+            s1 = math.sin(ang[i])
+            c1 = math.cos(ang[i])
+        else:
+            s1 = s_prev[i] * cd + c_prev[i] * sd
+            c1 = c_prev[i] * cd - s_prev[i] * sd
+        s_prev[i] = s1
+        c_prev[i] = c1
+        if x[i] < 0.0 or x[i] > L:
+            for j in range(N):
+                phi[i, j] = 0.0
+        else:
+            # Chebyshev recurrence: sin((j+1)a) = 2 cos(a) sin(j a) - sin((j-1)a)
+            two_c = 2.0 * c1
+            sm1 = 0.0
+            s = s1
+            for j in range(N):
+                phi[i, j] = s
+                s_next = two_c * s - sm1
+                sm1 = s
+                s = s_next
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _kernel(Mv, Cv, Kv, Sv_inv, mb, cb, kb, sb_inv, dof, kt, P, offs, L, x_front0, speed, dt,
+            n_steps, r_n, r_theta, theta, z0, a0, Z, Zd, Zdd, Ft):
+    nv = Mv.shape[0]
+    N = cb.shape[0]
+    n = nv + N
+    na = P.shape[0]
+    tau = theta * dt
+    s_fac = tau * tau / 6.0
+    # per-tyre coupling scale in S_theta: s_i = tau^2/6 k_i
+    phi_th = np.zeros((na, N))
+    phi_1 = np.zeros((na, N))
+    x_th = np.empty(na)
+    x_1 = np.empty(na)
+    ang_th = np.empty(na)
+    ang_1 = np.empty(na)
+    s_th = np.zeros(na)
+    c_th = np.zeros(na)
+    s_1 = np.zeros(na)
+    c_1 = np.zeros(na)
+    d_pred = np.empty(n)
+    v_pred = np.empty(n)
+    rhs = np.empty(n)
+    zz = np.empty(n)
+    a_th = np.empty(n)
+    gtu = np.empty(na)
+    gtz = np.empty(na)
+    cap = np.empty((na, na))
+    yv = np.empty(na)
+    act = np.empty(na, np.int64)
+    contact = np.ones(na, np.bool_)
+    f = np.empty(na)
+    # rotation per step of the angle pi x / L
+    dang = math.pi * speed * dt / L
+    sd = math.sin(dang)
+    cd = math.cos(dang)
+    for k in range(n):
+        Z[0, k] = z0[k]
+        Zdd[0, k] = a0[k]
+        Zd[0, k] = 0.0
+    uplift = 0
+    iterations = 0
+    # forces at t_0
+    for i in range(na):
+        x_1[i] = x_front0 - offs[i]
+        ang_1[i] = math.pi * x_1[i] / L
+        ang_th[i] = math.pi * (x_1[i] + speed * tau) / L
+    _modal_shapes(x_1, L, N, phi_1, ang_1, True, s_1, c_1, sd, cd)
+    for i in range(na):
+        w = 0.0
+        for j in range(N):
+            w += phi_1[i, j] * z0[nv + j]
+        y = z0[dof[i]] if dof[i] >= 0 else 0.0
+        fi = P[i] + kt[i] * (y - w + r_n[0, i])
+        Ft[0, i] = fi if fi > 0.0 else 0.0
+    for step in range(n_steps):
+        resync = (step & 255) == 0
+        t_th = step * dt + tau
+        for i in range(na):
+            x_th[i] = x_front0 + speed * t_th - offs[i]
+            ang_th[i] = math.pi * x_th[i] / L
+        _modal_shapes(x_th, L, N, phi_th, ang_th, resync, s_th, c_th, sd, cd)
+        # predictors (B2)-(B3) without the a_theta terms
+        for k in range(n):
+            d_pred[k] = Z[step, k] + tau * Zd[step, k] + tau * tau / 3.0 * Zdd[step, k]
+            v_pred[k] = Zd[step, k] + 0.5 * tau * Zdd[step, k]
+        for _ in range(12):
+            # rhs = f - C v_pred - K0 d_pred - sum_i c_i k_i g_i (g_i . d_pred)
+            for k in range(nv):
+                acc = 0.0
+                for m in range(nv):
+                    acc += Cv[k, m] * v_pred[m] + Kv[k, m] * d_pred[m]
+                rhs[k] = -acc
+            for j in range(N):
+                rhs[nv + j] = -cb[j] * v_pred[nv + j] - kb[j] * d_pred[nv + j]
+            for i in range(na):
+                # g_i . d_pred = y_i - w_i
+                w = 0.0
+                for j in range(N):
+                    w += phi_th[i, j] * d_pred[nv + j]
+                y = d_pred[dof[i]] if dof[i] >= 0 else 0.0
+                gtu[i] = y - w
+                if contact[i]:
+                    # load: P_i phi_i - k_i r_i g_i; stiffness: - k_i g_i (g_i . d_pred)
+                    coef = kt[i] * (r_theta[step, i] + gtu[i])
+                    for j in range(N):
+                        rhs[nv + j] += P[i] * phi_th[i, j] + coef * phi_th[i, j]
+                    if dof[i] >= 0:
+                        rhs[dof[i]] -= coef
+                elif dof[i] >= 0:
+                    rhs[dof[i]] += P[i]
+            # z = S0^-1 rhs
+            for k in range(nv):
+                acc = 0.0
+                for m in range(nv):
+                    acc += Sv_inv[k, m] * rhs[m]
+                zz[k] = acc
+            for j in range(N):
+                zz[nv + j] = sb_inv[j] * rhs[nv + j]
+            # active coupling tyres
+            m_act = 0
+            for i in range(na):
+                if contact[i] and kt[i] > 0.0:
+                    act[m_act] = i
+                    m_act += 1
+            # capacitance: diag(1/s_i) + E^T Sv^-1 E + Phi^T Sb^-1 Phi, and G^T z
+            for p in range(m_act):
+                ip = act[p]
+                dp = dof[ip]
+                w = 0.0
+                for j in range(N):
+                    w += phi_th[ip, j] * zz[nv + j]
+                gtz[p] = (zz[dp] if dp >= 0 else 0.0) - w
+                for q in range(p, m_act):
+                    iq = act[q]
+                    dq = dof[iq]
+                    acc = 0.0
+                    for j in range(N):
+                        acc += phi_th[ip, j] * sb_inv[j] * phi_th[iq, j]
+                    if dp >= 0 and dq >= 0:
+                        acc += Sv_inv[dp, dq]
+                    if p == q:
+                        acc += 1.0 / (s_fac * kt[ip])
+                    cap[p, q] = acc
+                    cap[q, p] = acc
+            # Cholesky solve cap y = G^T z (cap is symmetric positive definite)
+            for p in range(m_act):
+                for q in range(p + 1):
+                    acc = cap[p, q]
+                    for r in range(q):
+                        acc -= cap[p, r] * cap[q, r]
+                    if p == q:
+                        cap[p, p] = math.sqrt(acc)
+                    else:
+                        cap[p, q] = acc / cap[q, q]
+            for p in range(m_act):
+                acc = gtz[p]
+                for r in range(p):
+                    acc -= cap[p, r] * yv[r]
+                yv[p] = acc / cap[p, p]
+            for p in range(m_act - 1, -1, -1):
+                acc = yv[p]
+                for r in range(p + 1, m_act):
+                    acc -= cap[r, p] * yv[r]
+                yv[p] = acc / cap[p, p]
+            # a_theta = z - S0^-1 G y
+            for k in range(n):
+                a_th[k] = zz[k]
+            for p in range(m_act):
+                ip = act[p]
+                dp = dof[ip]
+                yp = yv[p]
+                if dp >= 0:
+                    for k in range(nv):
+                        a_th[k] -= Sv_inv[k, dp] * yp
+                for j in range(N):
+                    a_th[nv + j] += sb_inv[j] * phi_th[ip, j] * yp
+            # contact check at t_theta with d_theta = d_pred + tau^2/6 a_theta
+            changed = False
+            for i in range(na):
+                w = 0.0
+                for j in range(N):
+                    w += phi_th[i, j] * (d_pred[nv + j] + s_fac * a_th[nv + j])
+                y = (d_pred[dof[i]] + s_fac * a_th[dof[i]]) if dof[i] >= 0 else 0.0
+                f[i] = P[i] + kt[i] * (y - w + r_theta[step, i])
+                new = f[i] > 0.0
+                if new != contact[i]:
+                    changed = True
+                    contact[i] = new
+            if not changed:
+                break
+            iterations += 1
+        for i in range(na):
+            if not contact[i]:
+                uplift += 1
+                break
+        # (B4)-(B6)
+        inv_th = 1.0 / theta
+        for k in range(n):
+            a = Zdd[step, k]
+            a1 = (1.0 - inv_th) * a + inv_th * a_th[k]
+            Z[step + 1, k] = Z[step, k] + dt * Zd[step, k] + dt * dt / 3.0 * a + dt * dt / 6.0 * a1
+            Zd[step + 1, k] = Zd[step, k] + 0.5 * dt * (a + a1)
+            Zdd[step + 1, k] = a1
+        # tyre forces at t_{n+1}
+        for i in range(na):
+            x_1[i] = x_front0 + speed * (step + 1) * dt - offs[i]
+            ang_1[i] = math.pi * x_1[i] / L
+        _modal_shapes(x_1, L, N, phi_1, ang_1, resync, s_1, c_1, sd, cd)
+        for i in range(na):
+            if not contact[i]:
+                Ft[step + 1, i] = 0.0
+                continue
+            w = 0.0
+            for j in range(N):
+                w += phi_1[i, j] * Z[step + 1, nv + j]
+            y = Z[step + 1, dof[i]] if dof[i] >= 0 else 0.0
+            fi = P[i] + kt[i] * (y - w + r_n[step + 1, i])
+            Ft[step + 1, i] = fi if fi > 0.0 else 0.0
+    return uplift, iterations
+
+
+def integrate_fast(
+    sys: CoupledSystem,
+    x_front0: float,
+    speed: float,
+    dt: float,
+    n_steps: int,
+    r_n: np.ndarray,
+    r_theta: np.ndarray,
+    theta: float = 1.4,
+) -> IntegrationResult:
+    """Integrate the crossing with the compiled Woodbury kernel; same arguments and result as
+    :func:`integrate_reference`."""
+    v, N = sys.vehicle, sys.modes
+    nv = v.n_dof
+    tau = theta * dt
+    Sv = v.mass + 0.5 * tau * v.damping + tau**2 / 6.0 * v.stiffness
+    Sv_inv = np.linalg.inv(Sv) if nv else np.zeros((0, 0))
+    sb = sys.modal_mass + 0.5 * tau * sys.c_b + tau**2 / 6.0 * sys.k_b
+    x0 = x_front0 - v.axle_offsets
+    z0 = initial_state(sys, r_n[0], x0)
+    phi0 = _shapes(x0, sys.beam.span, N)
+    contact = np.ones(v.n_axles, bool)
+    M, _ = _mass_damping(sys)
+    a0 = np.linalg.solve(M, _load(sys, phi0, r_n[0], contact) - _stiffness(sys, phi0, contact) @ z0)
+    n_t = n_steps + 1
+    Z = np.empty((n_t, sys.n))
+    Zd = np.empty((n_t, sys.n))
+    Zdd = np.empty((n_t, sys.n))
+    Ft = np.empty((n_t, v.n_axles))
+    uplift, iterations = _kernel(
+        v.mass, v.damping, v.stiffness, Sv_inv, sys.modal_mass, sys.c_b, sys.k_b, 1.0 / sb,
+        v.axle_dof, v.tyre_stiffness, v.static_loads, v.axle_offsets, sys.beam.span,
+        float(x_front0), float(speed), float(dt), int(n_steps),
+        np.ascontiguousarray(r_n, dtype=float), np.ascontiguousarray(r_theta, dtype=float),
+        float(theta), z0, a0, Z, Zd, Zdd, Ft,
+    )
+    return IntegrationResult(Z, Zd, Zdd, Ft, int(uplift), int(iterations))

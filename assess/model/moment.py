@@ -1,0 +1,266 @@
+"""Bending moments of the beam: static, quasi-static, inertial and total (Eqs. 14-16).
+
+Symbols (SI units): x section, m; x_i axle position, m; F_ti tyre force, N; q_j'' modal
+acceleration, m/s^2; M moment, N m, sagging positive.
+
+    M(x, t)   = M_R(x, t) + M_mu(x, t)                                          (Eq. 14)
+    M_R(x, t) = sum_i eps_i F_ti G(x, x_i)                                       (Eq. 15)
+    G(x, xi)  = min(x, xi) (L - max(x, xi)) / L     (moment influence line of a unit load)
+    M_mu(x,t) = -(mu L^2 / pi^2) sum_j q_j'' / j^2 sin(j pi x / L)   (Eq. 16, ERRATA.md)
+
+The static moment M_s uses the static axle loads P_i in place of F_ti and has no inertial
+part. The section maxima over a crossing are found by :func:`field_maximum`, exact on the
+section grid: time steps are visited in decreasing order of a rigorous upper bound and the
+search stops when no remaining step can beat the best value, and the instants at which an
+axle passes a section (where M(x, t) has a kink in t) are evaluated by linear interpolation of
+the step's forces and accelerations, so the maximum does not depend on how the axle positions
+happen to fall on the time grid.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+__all__ = [
+    "field_maximum",
+    "field_maximum_reference",
+    "influence_line",
+    "inertial_coefficients",
+    "section_grid",
+    "static_envelope",
+    "static_moment",
+]
+
+
+def section_grid(span: float, spacing: float) -> np.ndarray:
+    """Sections 0..L at about ``spacing`` m, an even number of intervals (mid-span included)."""
+    n = max(2, int(round(span / spacing)))
+    n += n % 2
+    return np.linspace(0.0, span, n + 1)
+
+
+def influence_line(x: np.ndarray, xi: np.ndarray, span: float) -> np.ndarray:
+    """G(x, xi): moment at sections x (shape (n_x,)) of unit loads at xi (shape (..., n_axles)).
+
+    Loads off the span (xi < 0 or xi > L) contribute nothing (Eq. 13). Returns shape
+    (..., n_axles, n_x).
+    """
+    x = np.asarray(x, dtype=float)
+    xi = np.asarray(xi, dtype=float)[..., None]
+    G = np.minimum(x, xi) * (span - np.maximum(x, xi)) / span
+    return np.where((xi >= 0.0) & (xi <= span), G, 0.0)
+
+
+def static_moment(x: np.ndarray, loads: np.ndarray, positions: np.ndarray, span: float):
+    """sum_i F_i G(x, x_i) (Eq. 15): positions shape (n_t, n_axles) -> (n_t, n_x), N m."""
+    G = influence_line(x, positions, span)
+    return np.einsum("...i,...ix->...x", np.broadcast_to(loads, positions.shape), G)
+
+
+def inertial_coefficients(mass_per_length: float, span: float, modes: int) -> np.ndarray:
+    """kappa_j = mu L^2 / (pi^2 j^2), so that M_mu = -sum_j kappa_j q_j'' sin(j pi x/L)."""
+    j = np.arange(1, modes + 1, dtype=float)
+    return mass_per_length * span**2 / (math.pi**2 * j**2)
+
+
+def static_envelope(x: np.ndarray, loads: np.ndarray, offsets: np.ndarray, span: float):
+    """Maximum static moment at each section over every vehicle position, N m (Figs. 3-4).
+
+    For point loads the maximum at a section occurs with one of the axles over it, so the
+    envelope is exact: for each axle k put it at x and sum the loads of all axles.
+
+    Returns
+    -------
+    envelope : ndarray, shape (n_x,)
+    governing_axle : ndarray of int, shape (n_x,)
+        Index of the axle over the section when its maximum occurs.
+    """
+    x = np.asarray(x, dtype=float)
+    # axle k over section x puts axle i at xi = x + d_k - d_i
+    xi = x[:, None, None] + offsets[None, :, None] - offsets[None, None, :]  # (n_x, k, i)
+    xx = x[:, None, None]
+    G = np.minimum(xx, xi) * (span - np.maximum(xx, xi)) / span
+    G = np.where((xi >= 0.0) & (xi <= span), G, 0.0)
+    M = G @ loads  # (n_x, k)
+    k = np.argmax(M, axis=1)
+    idx = np.arange(x.size)
+    return M[idx, k], k
+
+
+# ------------------------------------------------------------------------------------------
+@numba.njit(cache=True, boundscheck=False)
+def _moment_at(x, pos, F, bk, S_row, L, na, N):
+    m = 0.0
+    for i in range(na):
+        xi = pos[i]
+        if xi >= 0.0 and xi <= L:
+            lo = x if x < xi else xi
+            hi = xi if x < xi else x
+            m += F[i] * lo * (L - hi) / L
+    for j in range(N):
+        m -= bk[j] * S_row[j]
+    return m
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _field_maximum(xs, S, kappa, x0, speed, dt, F, b, L, i_mid):
+    """See :func:`field_maximum`. Returns (best, g_best, t_best, mid_best, t_mid)."""
+    n_t, na = F.shape
+    N = b.shape[1]
+    nx = xs.shape[0]
+    pos = np.empty(na)
+    bk = np.empty(N)
+    F_s = np.empty(na)
+    ub = np.empty(n_t)
+    mid_best = -np.inf
+    t_mid = 0.0
+    S_mid = S[i_mid]
+    x_mid = xs[i_mid]
+    # pass 1: mid-span at every step, and an upper bound of max_x M(x, t_n).
+    # M_R is concave and piecewise linear in x for non-negative forces, so its maximum over
+    # any set of sections is at most its value at the axle positions; |M_mu| <= sum |kappa b|.
+    for n in range(n_t):
+        for i in range(na):
+            pos[i] = x0[i] + speed * n * dt
+        for j in range(N):
+            bk[j] = kappa[j] * b[n, j]
+        m = _moment_at(x_mid, pos, F[n], bk, S_mid, L, na, N)
+        if m > mid_best:
+            mid_best = m
+            t_mid = n * dt
+        mr = 0.0
+        for k in range(na):
+            xk = pos[k]
+            if xk >= 0.0 and xk <= L:
+                acc = 0.0
+                for i in range(na):
+                    xi = pos[i]
+                    if xi >= 0.0 and xi <= L:
+                        lo = xk if xk < xi else xi
+                        hi = xi if xk < xi else xk
+                        acc += F[n, i] * lo * (L - hi) / L
+                if acc > mr:
+                    mr = acc
+        mb = 0.0
+        for j in range(N):
+            mb += abs(bk[j])
+        ub[n] = mr + mb
+    # kink instants: axle i over section g, between steps n and n+1
+    best = -np.inf
+    g_best = 0
+    t_best = 0.0
+    for i in range(na):
+        for g in range(1, nx - 1):
+            t = (xs[g] - x0[i]) / speed
+            s = t / dt
+            n = int(math.floor(s))
+            if n < 0 or n >= n_t - 1:
+                continue
+            s -= n
+            for k in range(na):
+                pos[k] = x0[k] + speed * t
+                F_s[k] = (1.0 - s) * F[n, k] + s * F[n + 1, k]
+            for j in range(N):
+                bk[j] = kappa[j] * ((1.0 - s) * b[n, j] + s * b[n + 1, j])
+            m = _moment_at(xs[g], pos, F_s, bk, S[g], L, na, N)
+            if m > best:
+                best = m
+                g_best = g
+                t_best = t
+            if g == i_mid and m > mid_best:
+                mid_best = m
+                t_mid = t
+    # pass 2: whole grid at the steps whose bound can still beat the best value
+    order = np.argsort(-ub)
+    for r in range(n_t):
+        n = order[r]
+        if ub[n] <= best:
+            break
+        for i in range(na):
+            pos[i] = x0[i] + speed * n * dt
+        for j in range(N):
+            bk[j] = kappa[j] * b[n, j]
+        for g in range(nx):
+            m = _moment_at(xs[g], pos, F[n], bk, S[g], L, na, N)
+            if m > best:
+                best = m
+                g_best = g
+                t_best = n * dt
+    return best, g_best, t_best, mid_best, t_mid
+
+
+def _modal_table(xs: np.ndarray, span: float, modes: int) -> np.ndarray:
+    j = np.arange(1, modes + 1)
+    return np.sin(np.outer(xs, j) * math.pi / span)
+
+
+def field_maximum(xs, span, kappa, x0, speed, dt, tyre_forces, modal_load):
+    """Maximum of M(x, t) over sections ``xs`` and the crossing, and at mid-span.
+
+    Parameters
+    ----------
+    xs : ndarray, shape (n_x,)
+        Section grid including both supports and mid-span (:func:`section_grid`).
+    kappa : ndarray, shape (N,)
+        :func:`inertial_coefficients`.
+    x0 : ndarray, shape (n_axles,)
+        Axle positions at t = 0, m.
+    tyre_forces : ndarray, shape (n_t, n_axles)
+    modal_load : ndarray, shape (n_t, N)
+        q_j'' (plus 2 zeta omega_j q_j' with the damping moment) at t_n.
+
+    Returns
+    -------
+    (max_total, section_index, time_of_max, max_total_mid, time_of_mid_max)
+    """
+    S = _modal_table(xs, span, len(kappa))
+    i_mid = (len(xs) - 1) // 2
+    best, g, t, mid, t_mid = _field_maximum(
+        np.ascontiguousarray(xs), S, np.ascontiguousarray(kappa), np.ascontiguousarray(x0),
+        float(speed), float(dt), np.ascontiguousarray(tyre_forces),
+        np.ascontiguousarray(modal_load), float(span), int(i_mid))
+    return float(best), int(g), float(t), float(mid), float(t_mid)
+
+
+def field_maximum_reference(xs, span, kappa, x0, speed, dt, tyre_forces, modal_load):
+    """The same as :func:`field_maximum` by brute force (every section at every step and
+    every kink instant), in numpy; for tests."""
+    n_t = tyre_forces.shape[0]
+    t = dt * np.arange(n_t)
+    pos = x0[None, :] + speed * t[:, None]
+    S = _modal_table(xs, span, len(kappa))
+    M = static_moment(xs, tyre_forces, pos, span) - (modal_load * kappa) @ S.T
+    candidates = [(M.max(), *np.unravel_index(np.argmax(M), M.shape))]
+    g_all, t_all, m_all = [], [], []
+    for i in range(len(x0)):
+        tk = (xs[1:-1] - x0[i]) / speed
+        n = np.floor(tk / dt).astype(int)
+        ok = (n >= 0) & (n < n_t - 1)
+        tk, n, g = tk[ok], n[ok], np.arange(1, len(xs) - 1)[ok]
+        s = (tk / dt - n)[:, None]
+        F = (1 - s) * tyre_forces[n] + s * tyre_forces[n + 1]
+        b = (1 - s) * modal_load[n] + s * modal_load[n + 1]
+        p = x0[None, :] + speed * tk[:, None]
+        G = influence_line(xs[g], p, span)  # (m, i, m)
+        idx = np.arange(len(g))
+        m = np.einsum("mi,mi->m", F, G[idx, :, idx]) - np.einsum("mj,mj->m", b * kappa, S[g])
+        g_all.append(g)
+        t_all.append(tk)
+        m_all.append(m)
+    g_all, t_all, m_all = map(np.concatenate, (g_all, t_all, m_all))
+    i_mid = (len(xs) - 1) // 2
+    best = float(M.max())
+    gb, tb = int(candidates[0][2]), float(t[candidates[0][1]])
+    if m_all.size and m_all.max() > best:
+        k = int(np.argmax(m_all))
+        best, gb, tb = float(m_all[k]), int(g_all[k]), float(t_all[k])
+    mid = float(M[:, i_mid].max())
+    t_mid = float(t[np.argmax(M[:, i_mid])])
+    sel = g_all == i_mid
+    if sel.any() and m_all[sel].max() > mid:
+        k = int(np.argmax(np.where(sel, m_all, -np.inf)))
+        mid, t_mid = float(m_all[k]), float(t_all[k])
+    return best, gb, tb, mid, t_mid

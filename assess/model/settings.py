@@ -1,0 +1,71 @@
+"""Numerical settings of a crossing and the rule that checks them.
+
+The defaults (10 modes, dt = 5e-4 s, theta = 1.4, sections every 0.05 m) come from the
+convergence study in docs/CONVERGENCE.md (``benchmarks/convergence.py``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from assess.errors import ConfigError, check_positive, check_range
+
+__all__ = ["DEFAULT_SETTINGS", "Settings", "check_time_step"]
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Numerical settings.
+
+    Parameters
+    ----------
+    modes : int
+        Number of beam modes kept in Eqs. 11-12 and 16.
+    dt : float
+        Time step, s.
+    theta : float
+        Wilson-theta parameter (Appendix B), >= 1.37 for unconditional stability.
+    section_spacing : float
+        Spacing of the section grid on which M(x, t) is maximised, m. The COP is defined to
+        this grid; the span is divided into an even number of intervals so that mid-span is
+        a section.
+    damping_moment : bool
+        Add the moment of the beam's damping forces to Eq. 16 (q_j'' -> q_j'' +
+        2 zeta omega_j q_j'). Off by default: the paper's numbers use Eq. 16 as printed.
+    """
+
+    modes: int = 10
+    dt: float = 5e-4
+    theta: float = 1.4
+    section_spacing: float = 0.05
+    damping_moment: bool = False
+
+    def __post_init__(self) -> None:
+        if isinstance(self.modes, bool) or int(self.modes) != self.modes or not (
+            1 <= self.modes <= 200
+        ):
+            raise ConfigError(f"modes = {self.modes!r}: must be a whole number from 1 to 200")
+        object.__setattr__(self, "modes", int(self.modes))
+        check_positive("dt", self.dt, "s")
+        check_range("theta", self.theta, "", 1.37, 2.0)
+        check_positive("section spacing", self.section_spacing, "m")
+
+
+DEFAULT_SETTINGS = Settings()
+
+
+def check_time_step(dt: float, omega_max: float, modes: int) -> None:
+    """Raise :class:`ConfigError` if dt is too coarse for the highest mode kept.
+
+    Rule: at least two steps per period of the highest mode (dt <= T_N / 2). Wilson-theta is
+    unconditionally stable, so a coarser step does not blow up; it silently filters the mode
+    away, and keeping it then buys nothing but cost and false confidence.
+    """
+    T_N = 2.0 * math.pi / omega_max
+    if dt > 0.5 * T_N:
+        raise ConfigError(
+            f"dt = {dt:g} s is too coarse for mode {modes} "
+            f"(f = {omega_max / (2 * math.pi):.1f} Hz): need dt <= {0.5 * T_N:.3g} s "
+            "(two steps per period of the highest mode kept); reduce dt or modes"
+        )

@@ -1,0 +1,315 @@
+"""Vehicle models, all reduced to one interface: :class:`VehicleSystem`.
+
+The paper's vehicle is the 8-dof pitch-plane model of a 5-axle articulated truck
+(section 2.1, Fig. 2, Table 1, Eqs. 1-5 and A1-A5). A crossing does not care which vehicle it
+carries: every vehicle exposes its linear equations of motion about static equilibrium,
+
+    M u'' + C u' + K u = f,                                            (Eq. 2)
+
+the degree of freedom of each axle (or none), each tyre's stiffness and static axle load, and
+the axle positions behind the front axle.
+
+Symbols (SI units)
+------------------
+u      generalised coordinates, here {y_T, theta_T, theta_S, y_1, y_2, y_31, y_32, y_33}
+       (Eq. 3): displacements positive downward (m), pitch positive nose-down (rad)
+M,C,K  mass (kg, kg m^2), damping (N s/m) and suspension stiffness (N/m) matrices;
+       K and C hold the suspension only - the tyres couple the vehicle to the road and the
+       beam and are added by the interaction model (Eq. 5)
+k_t    tyre stiffness per axle (N/m)
+P      static axle load (N), gravity shared by statics with the tridem sharing equally
+d      axle distance behind the front axle (m)
+
+Geometry (ERRATA.md): front suspension point ``y_T - b1 theta_T``; rear tractor axle
+``y_T + b2 theta_T``; fifth wheel ``y_T + b5 theta_T`` (b5 plays the role of b3 in Eq. 1);
+semitrailer centre of gravity ``y_S = y_T + b5 theta_T + b4 theta_S``; tridem axle i
+``y_T + b5 theta_T + (b4 + b3i) theta_S``. Axle positions 0, 3.00, 8.10, 9.20, 10.30 m.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields, replace
+
+import numpy as np
+
+from assess.errors import ConfigError, check_positive
+from assess.units import GRAVITY
+
+__all__ = [
+    "ArticulatedTruck",
+    "MovingForce",
+    "QuarterCar",
+    "VehicleSystem",
+    "static_axle_loads",
+]
+
+
+@dataclass(frozen=True, eq=False)
+class VehicleSystem:
+    """Linear equations of motion of a vehicle about static equilibrium (Eq. 2).
+
+    Attributes
+    ----------
+    name : str
+    mass, damping, stiffness : ndarray, shape (n_dof, n_dof)
+        M, C, K of the sprung and unsprung masses; suspension only (no tyre springs).
+    axle_dof : ndarray of int, shape (n_axles,)
+        Index into u of each axle's vertical displacement, or -1 for an axle with no
+        degree of freedom (a force that moves without dynamics).
+    tyre_stiffness : ndarray, shape (n_axles,)
+        k_t per axle, N/m (0 for a constant moving force).
+    static_loads : ndarray, shape (n_axles,)
+        P per axle, N.
+    axle_offsets : ndarray, shape (n_axles,)
+        Distance of each axle behind the front axle, m (first entry 0).
+    dof_names : tuple of str
+    """
+
+    name: str
+    mass: np.ndarray
+    damping: np.ndarray
+    stiffness: np.ndarray
+    axle_dof: np.ndarray
+    tyre_stiffness: np.ndarray
+    static_loads: np.ndarray
+    axle_offsets: np.ndarray
+    dof_names: tuple[str, ...] = ()
+
+    @property
+    def n_dof(self) -> int:
+        return int(self.mass.shape[0])
+
+    @property
+    def n_axles(self) -> int:
+        return int(self.static_loads.shape[0])
+
+    @property
+    def length(self) -> float:
+        """Distance from the front to the last axle, m."""
+        return float(self.axle_offsets[-1])
+
+    @property
+    def gross_weight(self) -> float:
+        """Sum of the static axle loads, N."""
+        return float(self.static_loads.sum())
+
+
+def _as_system(name, M, C, K, axle_dof, k_t, P, d, dof_names=()) -> VehicleSystem:
+    arrays = [np.ascontiguousarray(a, dtype=float) for a in (M, C, K)]
+    return VehicleSystem(
+        name,
+        *arrays,
+        np.ascontiguousarray(axle_dof, dtype=np.int64),
+        np.ascontiguousarray(k_t, dtype=float),
+        np.ascontiguousarray(P, dtype=float),
+        np.ascontiguousarray(d, dtype=float),
+        tuple(dof_names),
+    )
+
+
+@dataclass(frozen=True)
+class ArticulatedTruck:
+    """The paper's 5-axle articulated truck (Table 1), SI units.
+
+    Dimensions in m, masses in kg, inertias in kg m^2, spring rates in N/m, damping rates in
+    N s/m. Defaults are Table 1 (read with ERRATA.md: dots there are thousands separators).
+    """
+
+    a1: float = -0.13
+    a2: float = 1.10
+    b1: float = 0.5
+    b2: float = 2.5
+    b31: float = 1.30
+    b32: float = 2.40
+    b33: float = 3.50
+    b4: float = 4.15
+    b5: float = 2.15
+    m_T: float = 4500.0
+    I_T: float = 4604.0
+    m_S: float = 31450.0
+    I_S: float = 16302.0
+    m_1: float = 700.0
+    m_2: float = 1100.0
+    m_31: float = 750.0
+    m_32: float = 750.0
+    m_33: float = 750.0
+    k_1: float = 400e3
+    k_2: float = 1000e3
+    k_31: float = 750e3
+    k_32: float = 750e3
+    k_33: float = 750e3
+    k_t1: float = 1750e3
+    k_t2: float = 3500e3
+    k_t31: float = 3500e3
+    k_t32: float = 3500e3
+    k_t33: float = 3500e3
+    c_1: float = 10e3
+    c_2: float = 10e3
+    c_31: float = 10e3
+    c_32: float = 10e3
+    c_33: float = 10e3
+    gravity: float = GRAVITY
+    name: str = "5-axle articulated truck (Table 1)"
+
+    _UNITS = {"a": "m", "b": "m", "m": "kg", "I": "kg m^2", "k": "N/m", "c": "N s/m"}
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            if f.name in ("a1", "a2", "name"):
+                continue
+            unit = "m/s^2" if f.name == "gravity" else self._UNITS[f.name[0]]
+            allow_zero = f.name[0] == "c"
+            check_positive(f"vehicle.{f.name}", getattr(self, f.name), unit, allow_zero=allow_zero)
+        if not (self.b31 < self.b32 < self.b33):
+            raise ConfigError(
+                f"vehicle tridem offsets b31 < b32 < b33 required, got "
+                f"{self.b31:g}, {self.b32:g}, {self.b33:g} m"
+            )
+
+    def with_gross_weight(self, gvw: float) -> ArticulatedTruck:
+        """A copy whose semitrailer sprung mass m_S is set so the static weight is ``gvw`` (N).
+
+        The pitch inertia I_S scales with m_S (the same radius of gyration), which is how the
+        fleet study varies the truck with its sampled gross weight (section 4).
+        """
+        check_positive("gross weight", gvw, "N")
+        other = (self.m_T + self.m_1 + self.m_2 + self.m_31 + self.m_32 + self.m_33) * self.gravity
+        m_S = (gvw - other) / self.gravity
+        if m_S <= 0:
+            raise ConfigError(f"gross weight = {gvw:g} N is below the truck's own {other:g} N")
+        return replace(self, m_S=m_S, I_S=self.I_S * m_S / self.m_S)
+
+    # -- the model ---------------------------------------------------------------------
+    def system(self) -> VehicleSystem:
+        """Build M (Eq. A1), C (Eq. A2) and K (Eq. A3) and the axle data."""
+        b1, b2, b4, b5 = self.b1, self.b2, self.b4, self.b5
+        b3 = np.array([self.b31, self.b32, self.b33])
+        # Suspension attachment points as rows of d(point)/du over (y_T, th_T, th_S); the
+        # relative displacement across suspension i is attach_i . u[:3] - y_i.
+        attach = np.array(
+            [
+                [1.0, -b1, 0.0],
+                [1.0, b2, 0.0],
+                [1.0, b5, b4 + b3[0]],
+                [1.0, b5, b4 + b3[1]],
+                [1.0, b5, b4 + b3[2]],
+            ]
+        )
+        k = np.array([self.k_1, self.k_2, self.k_31, self.k_32, self.k_33])
+        c = np.array([self.c_1, self.c_2, self.c_31, self.c_32, self.c_33])
+        # Each suspension is a spring between its attachment point and its axle:
+        # K = sum_i k_i a_i a_i^T with a_i = (attach_i, -e_i). This is Eq. A3 (and A2 for C).
+        A = np.zeros((5, 8))
+        A[:, :3] = attach
+        A[np.arange(5), 3 + np.arange(5)] = -1.0
+        K = (A.T * k) @ A
+        C = (A.T * c) @ A
+        # Mass matrix, Eq. A1 (with m33 in the last entry, ERRATA.md).
+        m4 = self.m_T + self.m_1 + self.m_2  # (A4)
+        m5 = self.m_S + self.m_31 + self.m_32 + self.m_33  # (A5)
+        mr = m4 * m5 / (m4 + m5)
+        M = np.zeros((8, 8))
+        M[0, 0] = self.m_T + self.m_S
+        M[0, 1] = M[1, 0] = b5 * self.m_S
+        M[0, 2] = M[2, 0] = b4 * self.m_S
+        M[1, 1] = self.I_T + b5**2 * self.m_S + mr * self.a1**2
+        M[1, 2] = M[2, 1] = b4 * b5 * self.m_S - mr * self.a1 * self.a2
+        M[2, 2] = self.I_S + b4**2 * self.m_S + mr * self.a2**2
+        M[3:, 3:] = np.diag([self.m_1, self.m_2, self.m_31, self.m_32, self.m_33])
+        k_t = np.array([self.k_t1, self.k_t2, self.k_t31, self.k_t32, self.k_t33])
+        offsets = np.array([0.0, b1 + b2, b1 + b5 + b4 + b3[0], b1 + b5 + b4 + b3[1],
+                            b1 + b5 + b4 + b3[2]])
+        return _as_system(
+            self.name, M, C, K, np.arange(3, 8), k_t, static_axle_loads(self), offsets,
+            ("y_T", "theta_T", "theta_S", "y_1", "y_2", "y_31", "y_32", "y_33"),
+        )
+
+
+def static_axle_loads(truck: ArticulatedTruck) -> np.ndarray:
+    """Static axle loads of the articulated truck, N (section 2.1).
+
+    Statics of the two bodies with the tridem sharing its load equally: the semitrailer
+    weight rests on the fifth wheel and the tridem (moments about the fifth wheel, the tridem
+    acting at its mean axle); the tractor carries its own weight and the fifth-wheel load on
+    its two axles. Each axle adds its unsprung weight.
+    """
+    g = truck.gravity
+    W_T, W_S = truck.m_T * g, truck.m_S * g
+    b3_mean = (truck.b31 + truck.b32 + truck.b33) / 3.0
+    R3 = W_S * truck.b4 / (truck.b4 + b3_mean)  # tridem, sprung part
+    H = W_S - R3  # fifth-wheel load on the tractor
+    # Tractor: R1 + R2 = W_T + H and R1 b1 + H b5 = R2 b2 (moments about its centre of gravity)
+    R1 = (W_T + H * (1.0 - truck.b5 / truck.b2)) / (1.0 + truck.b1 / truck.b2)
+    R2 = W_T + H - R1
+    sprung = np.array([R1, R2, R3 / 3.0, R3 / 3.0, R3 / 3.0])
+    unsprung = g * np.array([truck.m_1, truck.m_2, truck.m_31, truck.m_32, truck.m_33])
+    return sprung + unsprung
+
+
+@dataclass(frozen=True)
+class MovingForce:
+    """Constant forces moving with the vehicle, no dynamics (Fryba's moving-force problem).
+
+    Parameters
+    ----------
+    loads : tuple of float
+        Axle loads, N.
+    offsets : tuple of float
+        Distance of each force behind the first, m (first entry 0).
+    """
+
+    loads: tuple[float, ...] = (100e3,)
+    offsets: tuple[float, ...] = (0.0,)
+    name: str = "constant moving force"
+
+    def __post_init__(self) -> None:
+        if len(self.loads) == 0 or len(self.loads) != len(self.offsets):
+            raise ConfigError(
+                f"moving force: loads ({len(self.loads)}) and offsets ({len(self.offsets)}) "
+                "must be non-empty and of the same length"
+            )
+        for i, p in enumerate(self.loads):
+            check_positive(f"moving force load[{i}]", p, "N")
+        if self.offsets[0] != 0.0 or any(np.diff(self.offsets) < 0):
+            raise ConfigError(
+                f"moving force offsets {self.offsets} m: must start at 0 and not decrease"
+            )
+
+    def system(self) -> VehicleSystem:
+        n = len(self.loads)
+        z = np.zeros((0, 0))
+        return _as_system(self.name, z, z, z, -np.ones(n), np.zeros(n), self.loads, self.offsets)
+
+
+@dataclass(frozen=True)
+class QuarterCar:
+    """A two-mass quarter-car on one axle (sprung mass over an unsprung axle mass).
+
+    Units: kg, N/m, N s/m. u = {y_s, y_u}, positive downward.
+    """
+
+    sprung_mass: float = 17000.0
+    unsprung_mass: float = 1500.0
+    suspension_stiffness: float = 1.0e6
+    suspension_damping: float = 10e3
+    tyre_stiffness: float = 3.5e6
+    gravity: float = GRAVITY
+    name: str = "quarter-car"
+
+    def __post_init__(self) -> None:
+        for f in ("sprung_mass", "unsprung_mass"):
+            check_positive(f"vehicle.{f}", getattr(self, f), "kg")
+        check_positive("vehicle.suspension_stiffness", self.suspension_stiffness, "N/m")
+        check_positive("vehicle.tyre_stiffness", self.tyre_stiffness, "N/m")
+        check_positive("vehicle.suspension_damping", self.suspension_damping, "N s/m",
+                       allow_zero=True)
+
+    def system(self) -> VehicleSystem:
+        a = np.array([[1.0, -1.0]])
+        K = self.suspension_stiffness * a.T @ a
+        C = self.suspension_damping * a.T @ a
+        M = np.diag([self.sprung_mass, self.unsprung_mass])
+        P = [(self.sprung_mass + self.unsprung_mass) * self.gravity]
+        return _as_system(self.name, M, C, K, [1], [self.tyre_stiffness], P, [0.0], ("y_s", "y_u"))
+
+

@@ -1,0 +1,4 @@
+"""Virtual instrumentation: strain-gauge arrays, axle detectors, noise, the simulated bridge.
+
+Depends on :mod:`assess`, never the other way round (DESIGN.md).
+"""

@@ -1,0 +1,131 @@
+"""The spanwise command as a user runs it: the installed console script, in a subprocess."""
+
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+EXE = str(Path(sys.executable).parent / "spanwise")
+
+
+def run(*args, cwd=None):
+    return subprocess.run([EXE, *args], capture_output=True, text=True, cwd=cwd, timeout=300)
+
+
+REQUIRED = {"daf", "fdaf", "cop_m", "static_cop_m", "static_max_mid_Nm", "static_max_Nm",
+            "max_total_mid_Nm", "max_total_Nm", "safety_coefficient", "di_difference_pct",
+            "uplift_steps", "modes", "dt_s", "speed_kmh", "span_m"}
+
+
+def test_static_json():
+    p = run("static", "--span", "25", "--json")
+    assert p.returncode == 0, p.stderr
+    d = json.loads(p.stdout)
+    assert d["static_cop_m"] == pytest.approx(11.45)
+    assert d["difference_pct"] == pytest.approx(0.96, abs=0.005)
+    assert d["cop_axle"] == 3
+
+
+def test_crossing_json_has_the_documented_keys():
+    p = run("crossing", "--span", "25", "--speed", "90", "--json")
+    assert p.returncode == 0, p.stderr
+    d = json.loads(p.stdout)
+    assert REQUIRED <= set(d)
+    assert d["daf"] == pytest.approx(1.061, abs=0.002)
+    assert d["fdaf"] == pytest.approx(1.077, abs=0.002)
+    assert d["safety_coefficient"] == pytest.approx(d["fdaf"] / d["daf"], rel=1e-12)
+    assert (d["modes"], d["dt_s"], d["speed_kmh"], d["span_m"]) == (10, 5e-4, 90, 25)
+
+
+def test_crossing_human_output_and_plot(tmp_path):
+    png = tmp_path / "fig5.png"
+    p = run("crossing", "--road", "A", "--seed", "3", "--plot", str(png))
+    assert p.returncode == 0, p.stderr
+    assert "FDAF/DAF" in p.stdout and "COP" in p.stdout
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_crossing_toml_files_give_the_preset_results():
+    a = json.loads(run("crossing", "--json").stdout)
+    b = json.loads(run("crossing", "--json", "--bridge", str(ROOT / "examples/bridge_25m.toml"),
+                       "--vehicle", str(ROOT / "examples/truck_5axle.toml")).stdout)
+    assert a["fdaf"] == b["fdaf"] and a["daf"] == b["daf"]
+
+
+def test_custom_span_from_options():
+    p = run("crossing", "--span", "30", "--mass-per-length", "20000", "--inertia", "2.2",
+            "--json")
+    assert p.returncode == 0, p.stderr
+    assert json.loads(p.stdout)["span_m"] == 30
+
+
+def test_profile_csv(tmp_path):
+    x = np.arange(-111.0, 36.5, 0.05)
+    r = 0.002 * np.sin(2 * np.pi * x / 7.0)
+    f = tmp_path / "road.csv"
+    f.write_text("x_m,r_m\n" + "\n".join(f"{a:.3f},{b:.6e}" for a, b in zip(x, r, strict=True)))
+    p = run("crossing", "--profile", str(f), "--approach", "100", "--json")
+    assert p.returncode == 0, p.stderr
+    assert json.loads(p.stdout)["fdaf"] > 1.0
+    short = run("crossing", "--profile", str(f), "--approach", "150")
+    assert short.returncode == 2
+    assert "missing -160.300 to -111.000 m" in short.stderr
+
+
+def test_sweep_csv_and_plot(tmp_path):
+    out, png = tmp_path / "sweep.csv", tmp_path / "fig6.png"
+    p = run("sweep", "--span", "25", "--speeds", "80:100:10", "--csv", str(out), "--plot",
+            str(png), "--no-progress")
+    assert p.returncode == 0, p.stderr
+    with out.open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert [float(r["speed_kmh"]) for r in rows] == [80, 90, 100]
+    assert float(rows[1]["fdaf"]) == pytest.approx(1.077, abs=0.002)
+    assert png.stat().st_size > 1000
+
+
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["crossing", "--span", "-25"], ["span", "-25", "m"]),
+        (["crossing", "--speed", "-10"], ["speed", "-10", "km/h"]),
+        (["crossing", "--mass-per-length", "-5"], ["mass per length", "kg/m"]),
+        (["crossing", "--damping", "-0.03"], ["damping", "-0.03"]),
+        (["crossing", "--road", "Z"], ["--road", "Z"]),
+        (["crossing", "--span", "40"], ["40", "preset", "--mass-per-length"]),
+        (["crossing", "--dt", "0.005"], ["dt", "0.005 s", "too coarse", "mode 10"]),
+        (["sweep", "--speeds", "100:50:1"], ["speeds", "start <= stop"]),
+        (["crossing", "--bridge", "/nonexistent.toml"], ["bridge file", "not found"]),
+        (["crossing", "--nonsense"], ["--nonsense"]),
+    ],
+)
+def test_bad_input_exits_2_with_one_line(args, words):
+    p = run(*args)
+    assert p.returncode == 2
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1, p.stderr
+    assert "Traceback" not in p.stderr
+    for w in words:
+        assert w in lines[0]
+
+
+def test_bad_toml_names_the_key(tmp_path):
+    f = tmp_path / "b.toml"
+    f.write_text("[bridge]\nspan = 25\nmass_per_length = 18358\nyoungs = 3e10\n")
+    p = run("crossing", "--bridge", str(f))
+    assert p.returncode == 2 and "unknown key(s) youngs" in p.stderr
+    f.write_text("[bridge]\nspan = 25\nmass_per_length = 'heavy'\n")
+    p = run("crossing", "--bridge", str(f))
+    assert p.returncode == 2 and "bridge.mass_per_length = 'heavy': must be a number" in p.stderr
+
+
+def test_help_lists_the_commands():
+    p = run("--help")
+    assert p.returncode == 0
+    for c in ("static", "crossing", "sweep"):
+        assert c in p.stdout
