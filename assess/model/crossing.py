@@ -19,7 +19,7 @@ from assess.model.beam import Beam
 from assess.model.interaction import (
     CoupledSystem,
     IntegrationResult,
-    coupled_system,
+    coupled_system_for,
     integrate_fast,
     integrate_reference,
 )
@@ -209,16 +209,25 @@ class Crossing:
         finder = field_maximum if method == "fast" else field_maximum_reference
         best, g, t_best, mid, _ = finder(xs, beam.span, kappa, self.x0, self.speed, s.dt,
                                          self.tyre_forces, self.modal_load)
-        v = self.system.vehicle
-        env, axle = static_envelope(xs, v.static_loads, v.axle_offsets, beam.span)
-        k = int(np.argmax(env))
-        ref = float(env[(len(xs) - 1) // 2])
+        static_cop, static_max, ref = _static_reference(self.system, s.section_spacing)
         return CrossingMetrics(
             daf=mid / ref, fdaf=best / ref, cop=float(xs[g]), time_of_max=t_best,
             front_axle_at_max=float(-self.approach + self.speed * t_best),
-            static_cop=float(xs[k]), static_max=float(env[k]), static_max_mid=ref,
+            static_cop=static_cop, static_max=static_max, static_max_mid=ref,
             max_total=best, max_total_mid=mid, uplift_steps=self.result.uplift_steps,
         )
+
+
+def _static_reference(system: CoupledSystem, spacing: float) -> tuple[float, float, float]:
+    """(static COP, static envelope maximum, mid-span static maximum), cached per system."""
+    key = ("static", spacing)
+    if key not in system._cache:
+        v, L = system.vehicle, system.beam.span
+        xs = section_grid(L, spacing)
+        env, _ = static_envelope(xs, v.static_loads, v.axle_offsets, L)
+        k = int(np.argmax(env))
+        system._cache[key] = (float(xs[k]), float(env[k]), float(env[(len(xs) - 1) // 2]))
+    return system._cache[key]
 
 
 def simulate(
@@ -259,8 +268,8 @@ def simulate(
         raise ConfigError(f"method = {method!r}: allowed are 'fast' and 'reference'")
     approach = approach_for(road, approach)
     road = road if road is not None else smooth_road()
-    v = vehicle.system()
-    sys = coupled_system(v, beam, settings.modes)
+    sys = coupled_system_for(vehicle, beam, settings.modes)
+    v = sys.vehicle
     check_time_step(settings.dt, float(sys.omega[-1]), settings.modes)
     dt, theta = settings.dt, settings.theta
     duration = (approach + beam.span + v.length) / speed
@@ -272,11 +281,11 @@ def simulate(
     offs = v.axle_offsets
     x0 = -approach - offs
     road.check_covers(float(x0[-1]), float(x0[0] + speed * n_steps * dt))
-    t = dt * np.arange(n_steps + 1)
-    x_n = x0[None, :] + speed * t[:, None]
-    x_th = x0[None, :] + speed * (t[:-1, None] + theta * dt)
-    r_n = road.elevation(x_n)
-    r_th = road.elevation(x_th)
+    if road.is_smooth:
+        r_n, r_th = np.zeros((n_steps + 1, v.n_axles)), np.zeros((n_steps, v.n_axles))
+    else:
+        r_n = road.elevation_along(x0, speed, dt, n_steps + 1)
+        r_th = road.elevation_along(x0, speed, dt, n_steps, theta * dt)
     integrate = integrate_fast if method == "fast" else integrate_reference
     res = integrate(sys, float(-approach), speed, dt, n_steps, r_n, r_th, theta)
     return Crossing(sys, speed, approach, settings, road, res)

@@ -34,7 +34,8 @@ to agree to 1e-9.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numba
 import numpy as np
@@ -59,10 +60,17 @@ class CoupledSystem:
     modal_mass: float  # m_b, kg
     c_b: np.ndarray  # (N,) m_b 2 zeta omega_j
     k_b: np.ndarray  # (N,) m_b omega_j^2
+    _cache: dict = field(default_factory=dict, repr=False)  # per-(dt, theta) constants
 
     @property
     def n(self) -> int:
         return self.vehicle.n_dof + self.modes
+
+
+@lru_cache(maxsize=64)
+def coupled_system_for(vehicle, beam: Beam, modes: int) -> CoupledSystem:
+    """:func:`coupled_system` of a (hashable, frozen) vehicle model, cached."""
+    return coupled_system(vehicle.system(), beam, modes)
 
 
 def coupled_system(vehicle: VehicleSystem, beam: Beam, modes: int) -> CoupledSystem:
@@ -91,27 +99,24 @@ def _shapes(x: np.ndarray, L: float, N: int) -> np.ndarray:
     return np.where(on[:, None], np.sin(np.outer(x, j) * math.pi / L), 0.0)
 
 
-def initial_state(sys: CoupledSystem, r0: np.ndarray, x0: np.ndarray) -> np.ndarray:
-    """Static equilibrium of the vehicle on the road under its axles at the start.
+def initial_state(sys: CoupledSystem, r0: np.ndarray) -> np.ndarray:
+    """Static equilibrium of the vehicle on the road under its axles at t = 0.
 
-    The beam is at rest (no axle on it yet, or only on a support); the vehicle's coordinates
-    solve (K + sum k_t e e^T) u = -sum k_t r e (all tyres in contact).
+    No axle is inside the span at t = 0 (the front axle starts at -approach <= 0), so the
+    beam is at rest and unloaded; the vehicle's coordinates solve
+    (K + sum k_t e e^T) u = -sum k_t r e with every tyre in contact. The accelerations are
+    then zero.
     """
     v = sys.vehicle
     z0 = np.zeros(sys.n)
-    if v.n_dof == 0:
+    if v.n_dof == 0 or not np.any(r0):
         return z0
-    phi = _shapes(x0, sys.beam.span, sys.modes)
     Kt = v.stiffness.copy()
     f = np.zeros(v.n_dof)
     for i, dof in enumerate(v.axle_dof):
         if dof >= 0:
             Kt[dof, dof] += v.tyre_stiffness[i]
             f[dof] -= v.tyre_stiffness[i] * r0[i]
-    if np.any(phi != 0.0):  # an axle already on the span: solve the coupled statics
-        K = _stiffness(sys, phi, np.ones(v.n_axles, bool))
-        F = _load(sys, phi, r0, np.ones(v.n_axles, bool))
-        return np.linalg.solve(K, F)
     z0[: v.n_dof] = np.linalg.solve(Kt, f)
     return z0
 
@@ -209,7 +214,9 @@ def integrate_reference(
     x = x_front0 - offs
     phi = _shapes(x, L, N)
     contact = np.ones(v.n_axles, bool)
-    Z[0] = initial_state(sys, r_n[0], x)
+    if np.any((x > 0.0) & (x < L)):
+        raise ValueError("a crossing starts with no axle inside the span")
+    Z[0] = initial_state(sys, r_n[0])
     K = _stiffness(sys, phi, contact)
     Zdd[0] = np.linalg.solve(M, _load(sys, phi, r_n[0], contact) - K @ Z[0])
     Ft[0] = np.maximum(_tyre_forces(sys, Z[0], phi, r_n[0]), 0.0)
@@ -277,10 +284,11 @@ def _modal_shapes(x, L, N, phi, ang, resync, s_prev, c_prev, sd, cd):
                 s = s_next
 
 
-@numba.njit(cache=True, boundscheck=False)
-def _kernel(Mv, Cv, Kv, Sv_inv, mb, cb, kb, sb_inv, dof, kt, P, offs, L, x_front0, speed, dt,
-            n_steps, r_n, r_theta, theta, z0, a0, Z, Zd, Zdd, Ft):
-    nv = Mv.shape[0]
+@numba.njit(cache=True, boundscheck=False, fastmath=True)
+def _kernel(Cv, Kv, Sv_inv, cb, kb, sb_inv, dof, kt, P, offs, L, x_front0, speed, dt,
+            step0, n_steps, r_n, r_theta, theta, Z, Zd, Zdd, Ft):
+    """Steps step0..n_steps-1; rows step0 of Z, Zd, Zdd (and Ft) hold the starting state."""
+    nv = Cv.shape[0]
     N = cb.shape[0]
     n = nv + N
     na = P.shape[0]
@@ -313,34 +321,27 @@ def _kernel(Mv, Cv, Kv, Sv_inv, mb, cb, kb, sb_inv, dof, kt, P, offs, L, x_front
     dang = math.pi * speed * dt / L
     sd = math.sin(dang)
     cd = math.cos(dang)
-    for k in range(n):
-        Z[0, k] = z0[k]
-        Zdd[0, k] = a0[k]
-        Zd[0, k] = 0.0
     uplift = 0
     iterations = 0
-    # forces at t_0
-    for i in range(na):
-        x_1[i] = x_front0 - offs[i]
-        ang_1[i] = math.pi * x_1[i] / L
-        ang_th[i] = math.pi * (x_1[i] + speed * tau) / L
-    _modal_shapes(x_1, L, N, phi_1, ang_1, True, s_1, c_1, sd, cd)
-    for i in range(na):
-        w = 0.0
-        for j in range(N):
-            w += phi_1[i, j] * z0[nv + j]
-        y = z0[dof[i]] if dof[i] >= 0 else 0.0
-        fi = P[i] + kt[i] * (y - w + r_n[0, i])
-        Ft[0, i] = fi if fi > 0.0 else 0.0
-    for step in range(n_steps):
-        resync = (step & 255) == 0
+    # Until the first axle reaches the span the beam stays exactly at rest (no load on it),
+    # so its modal equations are skipped: Nb = 0 modes are integrated on the approach.
+    live = False
+    for step in range(step0, n_steps):
+        resync = ((step - step0) & 255) == 0
         t_th = step * dt + tau
         for i in range(na):
             x_th[i] = x_front0 + speed * t_th - offs[i]
             ang_th[i] = math.pi * x_th[i] / L
-        _modal_shapes(x_th, L, N, phi_th, ang_th, resync, s_th, c_th, sd, cd)
+            if x_th[i] >= 0.0:
+                if not live:
+                    resync = True
+                live = True
+        Nb = N if live else 0
+        nl = nv + Nb
+        if live:
+            _modal_shapes(x_th, L, N, phi_th, ang_th, resync, s_th, c_th, sd, cd)
         # predictors (B2)-(B3) without the a_theta terms
-        for k in range(n):
+        for k in range(nl):
             d_pred[k] = Z[step, k] + tau * Zd[step, k] + tau * tau / 3.0 * Zdd[step, k]
             v_pred[k] = Zd[step, k] + 0.5 * tau * Zdd[step, k]
         for _ in range(12):
@@ -350,19 +351,19 @@ def _kernel(Mv, Cv, Kv, Sv_inv, mb, cb, kb, sb_inv, dof, kt, P, offs, L, x_front
                 for m in range(nv):
                     acc += Cv[k, m] * v_pred[m] + Kv[k, m] * d_pred[m]
                 rhs[k] = -acc
-            for j in range(N):
+            for j in range(Nb):
                 rhs[nv + j] = -cb[j] * v_pred[nv + j] - kb[j] * d_pred[nv + j]
             for i in range(na):
                 # g_i . d_pred = y_i - w_i
                 w = 0.0
-                for j in range(N):
+                for j in range(Nb):
                     w += phi_th[i, j] * d_pred[nv + j]
                 y = d_pred[dof[i]] if dof[i] >= 0 else 0.0
                 gtu[i] = y - w
                 if contact[i]:
                     # load: P_i phi_i - k_i r_i g_i; stiffness: - k_i g_i (g_i . d_pred)
                     coef = kt[i] * (r_theta[step, i] + gtu[i])
-                    for j in range(N):
+                    for j in range(Nb):
                         rhs[nv + j] += P[i] * phi_th[i, j] + coef * phi_th[i, j]
                     if dof[i] >= 0:
                         rhs[dof[i]] -= coef
@@ -374,7 +375,7 @@ def _kernel(Mv, Cv, Kv, Sv_inv, mb, cb, kb, sb_inv, dof, kt, P, offs, L, x_front
                 for m in range(nv):
                     acc += Sv_inv[k, m] * rhs[m]
                 zz[k] = acc
-            for j in range(N):
+            for j in range(Nb):
                 zz[nv + j] = sb_inv[j] * rhs[nv + j]
             # active coupling tyres
             m_act = 0
@@ -387,14 +388,14 @@ def _kernel(Mv, Cv, Kv, Sv_inv, mb, cb, kb, sb_inv, dof, kt, P, offs, L, x_front
                 ip = act[p]
                 dp = dof[ip]
                 w = 0.0
-                for j in range(N):
+                for j in range(Nb):
                     w += phi_th[ip, j] * zz[nv + j]
                 gtz[p] = (zz[dp] if dp >= 0 else 0.0) - w
                 for q in range(p, m_act):
                     iq = act[q]
                     dq = dof[iq]
                     acc = 0.0
-                    for j in range(N):
+                    for j in range(Nb):
                         acc += phi_th[ip, j] * sb_inv[j] * phi_th[iq, j]
                     if dp >= 0 and dq >= 0:
                         acc += Sv_inv[dp, dq]
@@ -423,7 +424,7 @@ def _kernel(Mv, Cv, Kv, Sv_inv, mb, cb, kb, sb_inv, dof, kt, P, offs, L, x_front
                     acc -= cap[r, p] * yv[r]
                 yv[p] = acc / cap[p, p]
             # a_theta = z - S0^-1 G y
-            for k in range(n):
+            for k in range(nl):
                 a_th[k] = zz[k]
             for p in range(m_act):
                 ip = act[p]
@@ -432,16 +433,22 @@ def _kernel(Mv, Cv, Kv, Sv_inv, mb, cb, kb, sb_inv, dof, kt, P, offs, L, x_front
                 if dp >= 0:
                     for k in range(nv):
                         a_th[k] -= Sv_inv[k, dp] * yp
-                for j in range(N):
+                for j in range(Nb):
                     a_th[nv + j] += sb_inv[j] * phi_th[ip, j] * yp
-            # contact check at t_theta with d_theta = d_pred + tau^2/6 a_theta
+            # contact check at t_theta with d_theta = d_pred + tau^2/6 a_theta. For a tyre in
+            # the active set, G^T a_theta = G^T z - (cap - D^-1) y = D^-1 y, so its compression
+            # is g.d_pred + s y / (s k) = gtu + y / k; the others need the full product.
+            for p in range(m_act):
+                f[act[p]] = P[act[p]] + kt[act[p]] * (gtu[act[p]] + r_theta[step, act[p]]) \
+                    + yv[p]
             changed = False
             for i in range(na):
-                w = 0.0
-                for j in range(N):
-                    w += phi_th[i, j] * (d_pred[nv + j] + s_fac * a_th[nv + j])
-                y = (d_pred[dof[i]] + s_fac * a_th[dof[i]]) if dof[i] >= 0 else 0.0
-                f[i] = P[i] + kt[i] * (y - w + r_theta[step, i])
+                if not (contact[i] and kt[i] > 0.0):
+                    w = 0.0
+                    for j in range(Nb):
+                        w += phi_th[i, j] * (d_pred[nv + j] + s_fac * a_th[nv + j])
+                    y = (d_pred[dof[i]] + s_fac * a_th[dof[i]]) if dof[i] >= 0 else 0.0
+                    f[i] = P[i] + kt[i] * (y - w + r_theta[step, i])
                 new = f[i] > 0.0
                 if new != contact[i]:
                     changed = True
@@ -455,7 +462,7 @@ def _kernel(Mv, Cv, Kv, Sv_inv, mb, cb, kb, sb_inv, dof, kt, P, offs, L, x_front
                 break
         # (B4)-(B6)
         inv_th = 1.0 / theta
-        for k in range(n):
+        for k in range(nl):
             a = Zdd[step, k]
             a1 = (1.0 - inv_th) * a + inv_th * a_th[k]
             Z[step + 1, k] = Z[step, k] + dt * Zd[step, k] + dt * dt / 3.0 * a + dt * dt / 6.0 * a1
@@ -465,18 +472,181 @@ def _kernel(Mv, Cv, Kv, Sv_inv, mb, cb, kb, sb_inv, dof, kt, P, offs, L, x_front
         for i in range(na):
             x_1[i] = x_front0 + speed * (step + 1) * dt - offs[i]
             ang_1[i] = math.pi * x_1[i] / L
-        _modal_shapes(x_1, L, N, phi_1, ang_1, resync, s_1, c_1, sd, cd)
+        if live:
+            _modal_shapes(x_1, L, N, phi_1, ang_1, resync, s_1, c_1, sd, cd)
+        else:
+            for k in range(nv, n):
+                Z[step + 1, k] = 0.0
+                Zd[step + 1, k] = 0.0
+                Zdd[step + 1, k] = 0.0
         for i in range(na):
             if not contact[i]:
                 Ft[step + 1, i] = 0.0
                 continue
             w = 0.0
-            for j in range(N):
+            for j in range(Nb):
                 w += phi_1[i, j] * Z[step + 1, nv + j]
             y = Z[step + 1, dof[i]] if dof[i] >= 0 else 0.0
             fi = P[i] + kt[i] * (y - w + r_n[step + 1, i])
             Ft[step + 1, i] = fi if fi > 0.0 else 0.0
     return uplift, iterations
+
+
+def approach_transition(sys: CoupledSystem, dt: float, theta: float):
+    """One Wilson-theta step of the vehicle alone on a rigid road, every tyre in contact, as
+    the linear map s_{n+1} = A s_n + B r_theta,n with s = (u, u', u'') (Appendix B);
+    returns (A, B, A^T, B^T).
+
+    On the approach the beam is at rest and, while no wheel lifts, the vehicle is a linear
+    time-invariant system: the step is this fixed matrix, cheaper than the general step.
+    """
+    key = ("approach", dt, theta)
+    cache = sys._cache
+    if key in cache:
+        return cache[key]
+    v, tau = sys.vehicle, theta * dt
+    nv = v.n_dof
+    Kt = v.stiffness.copy()
+    Er = np.zeros((nv, v.n_axles))  # load per unit road elevation: -k_t on the axle's dof
+    for i, dof in enumerate(v.axle_dof):
+        if dof >= 0:
+            Kt[dof, dof] += v.tyre_stiffness[i]
+            Er[dof, i] = -v.tyre_stiffness[i]
+    Si = np.linalg.inv(v.mass + 0.5 * tau * v.damping + tau**2 / 6.0 * Kt)
+    I = np.eye(nv)
+    # a_theta = Ad d + Av v + Aa a + Ar r   (B1 with B2-B3 substituted)
+    Ad = -Si @ Kt
+    Av = -Si @ v.damping - tau * Si @ Kt
+    Aa = -0.5 * tau * Si @ v.damping - tau**2 / 3.0 * Si @ Kt
+    Ar = Si @ Er
+    # a1 = (1 - 1/theta) a + a_theta / theta                                     (B4)
+    a_d, a_v, a_a, a_r = Ad / theta, Av / theta, (1 - 1 / theta) * I + Aa / theta, Ar / theta
+    A = np.zeros((3 * nv, 3 * nv))
+    Bm = np.zeros((3 * nv, v.n_axles))
+    # d1 = d + dt v + dt^2/3 a + dt^2/6 a1 (B5); v1 = v + dt/2 (a + a1) (B6)
+    A[:nv, :nv] = I + dt**2 / 6 * a_d
+    A[:nv, nv:2 * nv] = dt * I + dt**2 / 6 * a_v
+    A[:nv, 2 * nv:] = dt**2 / 3 * I + dt**2 / 6 * a_a
+    Bm[:nv] = dt**2 / 6 * a_r
+    A[nv:2 * nv, :nv] = 0.5 * dt * a_d
+    A[nv:2 * nv, nv:2 * nv] = I + 0.5 * dt * a_v
+    A[nv:2 * nv, 2 * nv:] = 0.5 * dt * I + 0.5 * dt * a_a
+    Bm[nv:2 * nv] = 0.5 * dt * a_r
+    A[2 * nv:, :nv] = a_d
+    A[2 * nv:, nv:2 * nv] = a_v
+    A[2 * nv:, 2 * nv:] = a_a
+    Bm[2 * nv:] = a_r
+    cache[key] = (A, Bm, np.ascontiguousarray(A.T), np.ascontiguousarray(Bm.T))
+    return cache[key]
+
+
+@numba.njit(cache=True, boundscheck=False, fastmath=True)
+def _approach_steps(AT, BT, r_theta, r_n, n_h, dof, kt, P, margin, Z, Zd, Zdd, Ft):
+    """Rows 1..n_h of Z, Zd, Zdd, Ft from row 0 by s <- A s + B r_theta (s = (u, u', u''));
+    the beam rows stay 0. Takes A^T and B^T so that the inner loops run along contiguous
+    columns. Returns False as soon as a tyre force drops below ``margin`` of its static load.
+    """
+    nv = AT.shape[0] // 3
+    m = 3 * nv
+    na = BT.shape[0]
+    cur = np.empty(m)
+    nxt = np.empty(m)
+    for p in range(nv):
+        cur[p] = Z[0, p]
+        cur[nv + p] = Zd[0, p]
+        cur[2 * nv + p] = Zdd[0, p]
+    for k in range(n_h):
+        for p in range(m):
+            nxt[p] = 0.0
+        for q in range(m):
+            c = cur[q]
+            col = AT[q]
+            for p in range(m):
+                nxt[p] += c * col[p]
+        for i in range(na):
+            c = r_theta[k, i]
+            col = BT[i]
+            for p in range(m):
+                nxt[p] += c * col[p]
+        for p in range(m):
+            cur[p] = nxt[p]
+        row = k + 1
+        for p in range(nv):
+            Z[row, p] = cur[p]
+            Zd[row, p] = cur[nv + p]
+            Zdd[row, p] = cur[2 * nv + p]
+        for p in range(nv, Z.shape[1]):
+            Z[row, p] = 0.0
+            Zd[row, p] = 0.0
+            Zdd[row, p] = 0.0
+        for i in range(na):
+            y = cur[dof[i]] if dof[i] >= 0 else 0.0
+            f = P[i] + kt[i] * (y + r_n[row, i])
+            if f < margin * P[i]:
+                return False
+            Ft[row, i] = f
+    return True
+
+
+# A wheel closer than this fraction of its static load to lifting off on the approach sends
+# the crossing through the general step from the start (which finds contact exactly).
+APPROACH_CONTACT_MARGIN = 0.05
+
+
+def first_live_step(x_front0: float, speed: float, dt: float, theta: float) -> int:
+    """The first step whose theta-instant has the front axle on the span (or at x = 0)."""
+    return max(0, int(math.ceil((-x_front0 / speed - theta * dt) / dt - 1e-12)))
+
+
+def approach(sys, x_front0, speed, dt, n_steps, r_n, r_theta, theta, Z, Zd, Zdd, Ft) -> int:
+    """Fill rows 0..step0 of the state and tyre forces for the approach; return step0, the
+    first step at which an axle reaches the span (0 if the recurrence was not used)."""
+    step0 = min(first_live_step(x_front0, speed, dt, theta), n_steps)
+    return approach_rows(sys, x_front0, speed, dt, step0, r_n, r_theta, theta, Z, Zd, Zdd, Ft)
+
+
+def approach_rows(sys, x_front0, speed, dt, step0, r_n, r_theta, theta, Z, Zd, Zdd, Ft) -> int:
+    """Rows 0..step0 by the linear recurrence of :func:`approach_transition` when no wheel
+    comes near lifting (returns step0); otherwise only row 0, static equilibrium (returns 0).
+    """
+    v = sys.vehicle
+    nv = v.n_dof
+    z0 = initial_state(sys, r_n[0])
+    Z[0], Zd[0], Zdd[0] = z0, 0.0, 0.0
+    Ft[0] = np.maximum(v.static_loads + v.tyre_stiffness * (_axle_y(v, z0[None, :nv])[0]
+                                                              + r_n[0]), 0.0)
+    if step0 == 0:
+        return 0
+    if nv == 0:  # nothing moves before the span: the forces are the static loads
+        Z[: step0 + 1], Zd[: step0 + 1], Zdd[: step0 + 1] = 0.0, 0.0, 0.0
+        Ft[: step0 + 1] = v.static_loads
+        return step0
+    _, _, AT, BT = approach_transition(sys, float(dt), float(theta))
+    ok = _approach_steps(AT, BT, np.ascontiguousarray(r_theta), np.ascontiguousarray(r_n),
+                         step0, v.axle_dof, v.tyre_stiffness, v.static_loads,
+                         APPROACH_CONTACT_MARGIN, Z, Zd, Zdd, Ft)
+    return step0 if ok else 0
+
+
+def _axle_y(v: VehicleSystem, u: np.ndarray) -> np.ndarray:
+    """Axle displacements y_i from vehicle coordinates u, shape (n, n_axles)."""
+    y = np.zeros((u.shape[0], v.n_axles))
+    has = v.axle_dof >= 0
+    y[:, has] = u[:, v.axle_dof[has]]
+    return y
+
+
+def _step_constants(sys: CoupledSystem, dt: float, theta: float):
+    """S_0^-1 of the vehicle block and of the (diagonal) beam block, for this dt and theta."""
+    key = (dt, theta)
+    cache = sys._cache
+    if key not in cache:
+        v, tau = sys.vehicle, theta * dt
+        Sv = v.mass + 0.5 * tau * v.damping + tau**2 / 6.0 * v.stiffness
+        Sv_inv = np.linalg.inv(Sv) if v.n_dof else np.zeros((0, 0))
+        sb = sys.modal_mass + 0.5 * tau * sys.c_b + tau**2 / 6.0 * sys.k_b
+        cache[key] = (Sv_inv, 1.0 / sb)
+    return cache[key]
 
 
 def integrate_fast(
@@ -491,28 +661,22 @@ def integrate_fast(
 ) -> IntegrationResult:
     """Integrate the crossing with the compiled Woodbury kernel; same arguments and result as
     :func:`integrate_reference`."""
-    v, N = sys.vehicle, sys.modes
-    nv = v.n_dof
-    tau = theta * dt
-    Sv = v.mass + 0.5 * tau * v.damping + tau**2 / 6.0 * v.stiffness
-    Sv_inv = np.linalg.inv(Sv) if nv else np.zeros((0, 0))
-    sb = sys.modal_mass + 0.5 * tau * sys.c_b + tau**2 / 6.0 * sys.k_b
+    v = sys.vehicle
     x0 = x_front0 - v.axle_offsets
-    z0 = initial_state(sys, r_n[0], x0)
-    phi0 = _shapes(x0, sys.beam.span, N)
-    contact = np.ones(v.n_axles, bool)
-    M, _ = _mass_damping(sys)
-    a0 = np.linalg.solve(M, _load(sys, phi0, r_n[0], contact) - _stiffness(sys, phi0, contact) @ z0)
+    if np.any((x0 > 0.0) & (x0 < sys.beam.span)):
+        raise ValueError("a crossing starts with no axle inside the span")
+    Sv_inv, sb_inv = _step_constants(sys, float(dt), float(theta))
     n_t = n_steps + 1
     Z = np.empty((n_t, sys.n))
     Zd = np.empty((n_t, sys.n))
     Zdd = np.empty((n_t, sys.n))
     Ft = np.empty((n_t, v.n_axles))
+    step0 = approach(sys, x_front0, speed, dt, n_steps, r_n, r_theta, theta, Z, Zd, Zdd, Ft)
     uplift, iterations = _kernel(
-        v.mass, v.damping, v.stiffness, Sv_inv, sys.modal_mass, sys.c_b, sys.k_b, 1.0 / sb,
+        v.damping, v.stiffness, Sv_inv, sys.c_b, sys.k_b, sb_inv,
         v.axle_dof, v.tyre_stiffness, v.static_loads, v.axle_offsets, sys.beam.span,
-        float(x_front0), float(speed), float(dt), int(n_steps),
+        float(x_front0), float(speed), float(dt), int(step0), int(n_steps),
         np.ascontiguousarray(r_n, dtype=float), np.ascontiguousarray(r_theta, dtype=float),
-        float(theta), z0, a0, Z, Zd, Zdd, Ft,
+        float(theta), Z, Zd, Zdd, Ft,
     )
     return IntegrationResult(Z, Zd, Zdd, Ft, int(uplift), int(iterations))

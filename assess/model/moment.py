@@ -19,6 +19,7 @@ happen to fall on the time grid.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numba
@@ -106,95 +107,196 @@ def _moment_at(x, pos, F, bk, S_row, L, na, N):
 
 
 @numba.njit(cache=True, boundscheck=False)
-def _field_maximum(xs, S, kappa, x0, speed, dt, F, b, L, i_mid):
-    """See :func:`field_maximum`. Returns (best, g_best, t_best, mid_best, t_mid)."""
+def _grid_max(xs, ST, bk, pos, F, L, work):
+    """max over the grid of M(x_g) at one instant, vectorised over sections; (value, g)."""
+    nx = xs.shape[0]
+    N = ST.shape[0]
+    for g in range(nx):
+        work[g] = 0.0
+    for j in range(N):
+        c = bk[j]
+        row = ST[j]
+        for g in range(nx):
+            work[g] -= c * row[g]
+    for i in range(pos.shape[0]):
+        xi = pos[i]
+        if xi < 0.0 or xi > L:
+            continue
+        f = F[i] / L
+        for g in range(nx):
+            x = xs[g]
+            work[g] += f * min(x, xi) * (L - max(x, xi))
+    g_best = 0
+    best = work[0]
+    for g in range(1, nx):
+        if work[g] > best:
+            best = work[g]
+            g_best = g
+    return best, g_best
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _field_maximum(xs, ST, kappa, x0, speed, dt, F, b, L, i_mid):
+    """See :func:`field_maximum`. Returns (best, g_best, t_best, mid_best, t_mid).
+
+    Axles are ordered front first (x0 non-increasing)."""
     n_t, na = F.shape
     N = b.shape[1]
     nx = xs.shape[0]
+    h = xs[1] - xs[0]
     pos = np.empty(na)
     bk = np.empty(N)
     F_s = np.empty(na)
-    ub = np.empty(n_t)
+    S_row = np.empty(N)
+    work = np.empty(nx)
+    ub = np.empty(n_t)  # bound of max_x M(x, t_n)
+    ubk = np.empty(n_t)  # bound of M at the kink instants in (t_n, t_n+1]
+    mr = np.empty(n_t)
+    mb = np.empty(n_t)
+    fs = np.empty(n_t)
     mid_best = -np.inf
     t_mid = 0.0
-    S_mid = S[i_mid]
     x_mid = xs[i_mid]
-    # pass 1: mid-span at every step, and an upper bound of max_x M(x, t_n).
-    # M_R is concave and piecewise linear in x for non-negative forces, so its maximum over
-    # any set of sections is at most its value at the axle positions; |M_mu| <= sum |kappa b|.
-    for n in range(n_t):
+    for j in range(N):
+        S_row[j] = ST[j, i_mid]
+    step = speed * dt
+    # Before the front axle reaches the span nothing loads the beam: M = 0 exactly there.
+    n_first = int(math.floor(-x0[0] / step)) - 1
+    if n_first < 0:
+        n_first = 0
+    if n_first > n_t:
+        n_first = n_t
+    for n in range(n_first):
+        mr[n] = 0.0
+        mb[n] = 0.0
+        fs[n] = 0.0
+        ub[n] = 0.0
+    if n_first > 0:
+        mid_best = 0.0
+    # pass 1: mid-span at every step, and bounds. M_R is concave and piecewise linear in x
+    # for non-negative forces, so on any set of sections it is at most its largest value at
+    # an axle; with the axles ordered, those values come from prefix sums in O(n_axles):
+    # M_R(x_k) = x_k/L sum_{i<k} F_i (L - x_i) + (L - x_k)/L sum_{i>=k} F_i x_i.
+    # |M_mu| <= sum_j |kappa_j b_j|.
+    for n in range(n_first, n_t):
+        tot_front = 0.0  # sum_{i<k} F_i (L - x_i) over axles on the span
+        tot_back = 0.0  # sum_{i>=k} F_i x_i
+        fsum = 0.0
         for i in range(na):
-            pos[i] = x0[i] + speed * n * dt
-        for j in range(N):
-            bk[j] = kappa[j] * b[n, j]
-        m = _moment_at(x_mid, pos, F[n], bk, S_mid, L, na, N)
-        if m > mid_best:
-            mid_best = m
-            t_mid = n * dt
-        mr = 0.0
+            pos[i] = x0[i] + step * n
+            fsum += F[n, i]
+            if pos[i] >= 0.0 and pos[i] <= L:
+                tot_back += F[n, i] * pos[i]
+        m_r = 0.0
         for k in range(na):
             xk = pos[k]
             if xk >= 0.0 and xk <= L:
-                acc = 0.0
-                for i in range(na):
-                    xi = pos[i]
-                    if xi >= 0.0 and xi <= L:
-                        lo = xk if xk < xi else xi
-                        hi = xi if xk < xi else xk
-                        acc += F[n, i] * lo * (L - hi) / L
-                if acc > mr:
-                    mr = acc
-        mb = 0.0
+                v = (xk * tot_front + (L - xk) * tot_back) / L
+                if v > m_r:
+                    m_r = v
+                tot_front += F[n, k] * (L - xk)
+                tot_back -= F[n, k] * xk
+        m_b = 0.0
         for j in range(N):
-            mb += abs(bk[j])
-        ub[n] = mr + mb
-    # kink instants: axle i over section g, between steps n and n+1
+            bk[j] = kappa[j] * b[n, j]
+            m_b += abs(bk[j])
+        mr[n] = m_r
+        mb[n] = m_b
+        fs[n] = fsum
+        ub[n] = m_r + m_b
+        m = _moment_at(x_mid, pos, F[n], bk, S_row, L, na, N)
+        if m > mid_best:
+            mid_best = m
+            t_mid = n * dt
+    # Between t_n and t_n+1 the interpolated forces are a convex combination, and moving
+    # the axles by at most c dt changes sum F_i G(x, x_i) by at most sum F_i c dt
+    # (|dG/dxi| <= 1), so the kink instants in that interval are bounded by:
+    for n in range(n_t - 1):
+        a = mr[n] + fs[n] * step
+        c = mr[n + 1] + fs[n + 1] * step
+        ubk[n] = (a if a > c else c) + (mb[n] if mb[n] > mb[n + 1] else mb[n + 1])
+    ubk[n_t - 1] = -np.inf
     best = -np.inf
     g_best = 0
     t_best = 0.0
+    # the kink instants at mid-span, for the DAF
     for i in range(na):
-        for g in range(1, nx - 1):
-            t = (xs[g] - x0[i]) / speed
-            s = t / dt
-            n = int(math.floor(s))
-            if n < 0 or n >= n_t - 1:
-                continue
-            s -= n
-            for k in range(na):
-                pos[k] = x0[k] + speed * t
-                F_s[k] = (1.0 - s) * F[n, k] + s * F[n + 1, k]
-            for j in range(N):
-                bk[j] = kappa[j] * ((1.0 - s) * b[n, j] + s * b[n + 1, j])
-            m = _moment_at(xs[g], pos, F_s, bk, S[g], L, na, N)
-            if m > best:
-                best = m
-                g_best = g
-                t_best = t
-            if g == i_mid and m > mid_best:
-                mid_best = m
-                t_mid = t
-    # pass 2: whole grid at the steps whose bound can still beat the best value
-    order = np.argsort(-ub)
-    for r in range(n_t):
-        n = order[r]
-        if ub[n] <= best:
-            break
-        for i in range(na):
-            pos[i] = x0[i] + speed * n * dt
+        t = (x_mid - x0[i]) / speed
+        n = int(math.floor(t / dt))
+        if n < 0 or n >= n_t - 1:
+            continue
+        s = t / dt - n
+        for k in range(na):
+            pos[k] = x0[k] + speed * t
+            F_s[k] = (1.0 - s) * F[n, k] + s * F[n + 1, k]
         for j in range(N):
-            bk[j] = kappa[j] * b[n, j]
-        for g in range(nx):
-            m = _moment_at(xs[g], pos, F[n], bk, S[g], L, na, N)
+            bk[j] = kappa[j] * ((1.0 - s) * b[n, j] + s * b[n + 1, j])
+        m = _moment_at(x_mid, pos, F_s, bk, S_row, L, na, N)
+        if m > mid_best:
+            mid_best = m
+            t_mid = t
+    # start from the most promising step, then visit every step and interval whose bound
+    # can still beat the best value found
+    first = int(np.argmax(ub))
+    for r in range(n_t + 1):
+        n = first if r == 0 else r - 1
+        if ub[n] > best and (r == 0 or n != first):
+            for i in range(na):
+                pos[i] = x0[i] + step * n
+            for j in range(N):
+                bk[j] = kappa[j] * b[n, j]
+            m, g = _grid_max(xs, ST, bk, pos, F[n], L, work)
             if m > best:
                 best = m
                 g_best = g
                 t_best = n * dt
+        if r == 0 or ubk[n] <= best:
+            continue
+        # axle i passes sections x_g with x_i(t_n) < x_g <= x_i(t_n+1)
+        for i in range(na):
+            p0 = x0[i] + step * n
+            g_lo = int(math.floor(p0 / h))
+            g_hi = int(math.floor((p0 + step) / h)) + 1
+            if g_lo < 1:
+                g_lo = 1
+            if g_hi > nx - 2:
+                g_hi = nx - 2
+            for g in range(g_lo, g_hi + 1):
+                t = (xs[g] - x0[i]) / speed
+                if int(math.floor(t / dt)) != n:
+                    continue
+                s = t / dt - n
+                for k in range(na):
+                    pos[k] = x0[k] + speed * t
+                    F_s[k] = (1.0 - s) * F[n, k] + s * F[n + 1, k]
+                for j in range(N):
+                    bk[j] = kappa[j] * ((1.0 - s) * b[n, j] + s * b[n + 1, j])
+                    S_row[j] = ST[j, g]
+                m = _moment_at(xs[g], pos, F_s, bk, S_row, L, na, N)
+                if m > best:
+                    best = m
+                    g_best = g
+                    t_best = t
     return best, g_best, t_best, mid_best, t_mid
 
 
 def _modal_table(xs: np.ndarray, span: float, modes: int) -> np.ndarray:
+    """S[g, j] = sin((j+1) pi x_g / L)."""
     j = np.arange(1, modes + 1)
     return np.sin(np.outer(xs, j) * math.pi / span)
+
+
+@functools.lru_cache(maxsize=32)
+def _modal_table_T_cached(n: int, x_first: float, x_last: float, span: float, modes: int):
+    xs = np.linspace(x_first, x_last, n)
+    return np.ascontiguousarray(_modal_table(xs, span, modes).T)
+
+
+def _modal_table_T(xs: np.ndarray, span: float, modes: int) -> np.ndarray:
+    """S transposed, (modes, n_x), cached for uniform grids (the section grid is one)."""
+    if xs.size > 2 and np.allclose(np.diff(xs), xs[1] - xs[0], rtol=0, atol=1e-12):
+        return _modal_table_T_cached(xs.size, float(xs[0]), float(xs[-1]), float(span), modes)
+    return np.ascontiguousarray(_modal_table(xs, span, modes).T)
 
 
 def field_maximum(xs, span, kappa, x0, speed, dt, tyre_forces, modal_load):
@@ -216,10 +318,12 @@ def field_maximum(xs, span, kappa, x0, speed, dt, tyre_forces, modal_load):
     -------
     (max_total, section_index, time_of_max, max_total_mid, time_of_mid_max)
     """
-    S = _modal_table(xs, span, len(kappa))
+    if np.any(np.diff(x0) > 0):
+        raise ValueError("axles must be ordered front first (x0 non-increasing)")
+    ST = _modal_table_T(xs, span, len(kappa))
     i_mid = (len(xs) - 1) // 2
     best, g, t, mid, t_mid = _field_maximum(
-        np.ascontiguousarray(xs), S, np.ascontiguousarray(kappa), np.ascontiguousarray(x0),
+        np.ascontiguousarray(xs), ST, np.ascontiguousarray(kappa), np.ascontiguousarray(x0),
         float(speed), float(dt), np.ascontiguousarray(tyre_forces),
         np.ascontiguousarray(modal_load), float(span), int(i_mid))
     return float(best), int(g), float(t), float(mid), float(t_mid)

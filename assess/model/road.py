@@ -25,6 +25,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from assess.errors import ConfigError, ProfileCoverageError, check_positive
@@ -119,6 +120,9 @@ class RoadProfile:
             )
         object.__setattr__(self, "x", x)
         object.__setattr__(self, "r", r)
+        h = (x[-1] - x[0]) / (x.size - 1)
+        uniform = bool(np.all(np.abs(dx - h) <= 1e-9 * max(1.0, abs(h))))
+        object.__setattr__(self, "_h", h if uniform else 0.0)
 
     @property
     def is_smooth(self) -> bool:
@@ -126,7 +130,30 @@ class RoadProfile:
 
     def elevation(self, x: np.ndarray) -> np.ndarray:
         """r at positions x, m (linear interpolation; held constant past the ends)."""
-        return np.interp(x, self.x, self.r)
+        if not self._h:
+            return np.interp(x, self.x, self.r)
+        x = np.asarray(x, dtype=float)
+        out = np.empty(x.size)
+        _interp_uniform(self.x[0], self._h, self.r, x.ravel(), out)
+        return out.reshape(x.shape)
+
+    def elevation_along(self, x0: np.ndarray, speed: float, dt: float, n: int,
+                        t_offset: float = 0.0, out: np.ndarray | None = None) -> np.ndarray:
+        """r under axles moving at ``speed`` from ``x0``: r(x0_i + speed (k dt + t_offset))
+        for k = 0..n-1, shape (n, n_axles), written into ``out`` if given.
+
+        The same numbers as :meth:`elevation` at those positions.
+        """
+        x0 = np.ascontiguousarray(x0, dtype=float)
+        if out is None:
+            out = np.empty((n, x0.size))
+        if self._h:
+            _along_uniform(self.x[0], self._h, self.r, x0, float(speed), float(dt), int(n),
+                           float(t_offset), out)
+        else:
+            t = dt * np.arange(n) + t_offset
+            out[...] = np.interp(x0[None, :] + speed * t[:, None], self.x, self.r)
+        return out
 
     def check_covers(self, x_min: float, x_max: float) -> None:
         """Raise :class:`ProfileCoverageError` unless [x_min, x_max] lies inside the profile."""
@@ -142,6 +169,36 @@ class RoadProfile:
                 f"the axles travel from {x_min:.3f} to {x_max:.3f} m: missing "
                 + " and ".join(missing)
             )
+
+
+@numba.njit(cache=True)
+def _interp1(x_first, h, r, x):
+    """Linear interpolation on a uniform grid, held constant past the ends."""
+    u = (x - x_first) / h
+    last = r.shape[0] - 1
+    if u <= 0.0:
+        return r[0]
+    if u >= last:
+        return r[last]
+    j = int(u)
+    if j >= last:
+        j = last - 1
+    w = u - j
+    return (1.0 - w) * r[j] + w * r[j + 1]
+
+
+@numba.njit(cache=True)
+def _interp_uniform(x_first, h, r, x, out):
+    for k in range(x.shape[0]):
+        out[k] = _interp1(x_first, h, r, x[k])
+
+
+@numba.njit(cache=True)
+def _along_uniform(x_first, h, r, x0, speed, dt, n, t_offset, out):
+    for k in range(n):
+        t = k * dt + t_offset
+        for i in range(x0.shape[0]):
+            out[k, i] = _interp1(x_first, h, r, x0[i] + speed * t)
 
 
 def smooth_road(x_min: float = -1e6, x_max: float = 1e6) -> RoadProfile:

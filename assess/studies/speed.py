@@ -8,8 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from assess.errors import ConfigError
+from assess.model.batch import LANES, CrossingCase, simulate_batch
 from assess.model.beam import Beam
-from assess.model.crossing import simulate
 from assess.model.road import RoadProfile
 from assess.model.settings import DEFAULT_SETTINGS, Settings
 
@@ -58,10 +58,13 @@ def speed_sweep(
     if speeds.size == 0:
         raise ConfigError("speeds: at least one speed is needed")
     rows = []
-    for c in speeds:
-        m = simulate(vehicle, beam, float(c), road, approach, settings).metrics()
-        rows.append(SweepRow(float(c), m.daf, m.fdaf, m.cop, m.safety_coefficient,
-                             m.di_difference_pct, m.uplift_steps))
+    # batches of crossings side by side in the vector lanes (assess.model.batch)
+    for start in range(0, speeds.size, LANES):
+        chunk = speeds[start:start + LANES]
+        cases = [CrossingCase(vehicle, float(c), road, approach) for c in chunk]
+        for c, m in zip(chunk, simulate_batch(cases, beam, settings), strict=True):
+            rows.append(SweepRow(float(c), m.daf, m.fdaf, m.cop, m.safety_coefficient,
+                                 m.di_difference_pct, m.uplift_steps))
         if progress is not None:
-            progress(1)
+            progress(len(chunk))
     return rows

@@ -1,0 +1,70 @@
+"""The batched kernel and the approach recurrence give the single-crossing results."""
+
+import numpy as np
+import pytest
+
+from assess.model import ArticulatedTruck, MovingForce, Settings, iso8608_profile, simulate
+from assess.model.batch import LANES, CrossingCase, simulate_batch
+from assess.model.interaction import (
+    approach,
+    coupled_system_for,
+    first_live_step,
+    integrate_reference,
+)
+
+
+def _same(a, b):
+    assert a.fdaf == pytest.approx(b.fdaf, rel=1e-9)
+    assert a.daf == pytest.approx(b.daf, rel=1e-9)
+    assert a.max_total == pytest.approx(b.max_total, rel=1e-9)
+    assert a.cop == b.cop and a.uplift_steps == b.uplift_steps
+
+
+def test_batch_equals_single_on_mixed_lanes(beam25):
+    """More cases than lanes (a partial last chunk), mixed speeds, approaches, roads, a
+    heavier truck (different matrices per lane) and wheel lift-off in some lanes."""
+    truck, heavy = ArticulatedTruck(), ArticulatedTruck().with_gross_weight(600e3)
+    roads = [iso8608_profile(c, -130, 45, np.random.default_rng(k))
+             for k, c in enumerate("ABCDEF")]
+    cases = []
+    for k in range(LANES + 5):
+        road = roads[k % len(roads)] if k % 3 else None
+        cases.append(CrossingCase(heavy if k % 2 else truck, 12.0 + 1.7 * k, road,
+                                  [None, 20.0, 80.0][k % 3]))
+    s = Settings(modes=8, dt=1e-3)
+    got = simulate_batch(cases, beam25, s)
+    want = [simulate(c.vehicle, beam25, c.speed, c.road, c.approach, s).metrics() for c in cases]
+    assert any(m.uplift_steps > 0 for m in want), "some lane must lift a wheel"
+    for a, b in zip(got, want, strict=True):
+        _same(a, b)
+
+
+def test_batch_of_moving_forces(beam25):
+    v = MovingForce((60e3, 60e3), (0.0, 1.2))
+    cases = [CrossingCase(v, sp) for sp in (10.0, 20.0, 30.0)]
+    for a, c in zip(simulate_batch(cases, beam25), cases, strict=True):
+        _same(a, simulate(v, beam25, c.speed).metrics())
+
+
+def test_approach_recurrence_is_the_general_step(beam25):
+    """On a rough approach the linear recurrence is used and reproduces the reference
+    integration's rows; near lift-off it steps aside."""
+    sys = coupled_system_for(ArticulatedTruck(), beam25, 6)
+    dt, theta, speed, x_front0 = 1e-3, 1.4, 20.0, -30.0
+    n = first_live_step(x_front0, speed, dt, theta) + 5
+    offs = sys.vehicle.axle_offsets
+    for cls, used in (("B", True), ("H", False)):
+        road = iso8608_profile(cls, -45, 5, np.random.default_rng(1))
+        t = dt * np.arange(n + 1)
+        x0 = x_front0 - offs
+        r_n = road.elevation(x0[None, :] + speed * t[:, None])
+        r_th = road.elevation(x0[None, :] + speed * (t[:-1, None] + theta * dt))
+        Z, Zd, Zdd = (np.zeros((n + 1, sys.n)) for _ in range(3))
+        Ft = np.zeros((n + 1, 5))
+        step0 = approach(sys, x_front0, speed, dt, n, r_n, r_th, theta, Z, Zd, Zdd, Ft)
+        assert (step0 > 0) is used, cls
+        if used:
+            ref = integrate_reference(sys, x_front0, speed, dt, n, r_n, r_th, theta)
+            scale = np.abs(ref.z[: step0 + 1]).max()
+            assert np.abs(Z[: step0 + 1] - ref.z[: step0 + 1]).max() <= 1e-9 * scale
+            assert np.abs(Ft[: step0 + 1] - ref.tyre_forces[: step0 + 1]).max() <= 1e-6
