@@ -95,6 +95,7 @@ def _batch_kernel(Cv, Kv, Sv_inv, cb, kb, sb_inv, two_zeta_omega, dof, kt, P, of
     sm1 = np.empty(B)
     sj = np.empty(B)
     zero = np.zeros(B)
+    on_any = np.zeros(na, np.bool_)  # axle i on the span in some lane (theta instant)
     for l in range(B):
         ang = math.pi * speed[l] * dt / L
         sd[l] = math.sin(ang)
@@ -121,6 +122,7 @@ def _batch_kernel(Cv, Kv, Sv_inv, cb, kb, sb_inv, two_zeta_omega, dof, kt, P, of
         # mode shapes at t_n + theta dt (Eqs. 11, 13); angles rotate by a fixed step
         if live:
             for i in range(na):
+                on_any[i] = False
                 st = s_th[i]
                 ct = c_th[i]
                 of = offs[i]
@@ -137,6 +139,9 @@ def _batch_kernel(Cv, Kv, Sv_inv, cb, kb, sb_inv, two_zeta_omega, dof, kt, P, of
                     two_c[l] = 2.0 * ct[l]
                     sm1[l] = 0.0
                     sj[l] = st[l] * on[l]
+                for l in range(B):
+                    if on[l] > 0.5:
+                        on_any[i] = True
                 for j in range(N):
                     pr = phi[i, j]
                     for l in range(B):
@@ -170,7 +175,7 @@ def _batch_kernel(Cv, Kv, Sv_inv, cb, kb, sb_inv, two_zeta_omega, dof, kt, P, of
                 src = dp[di] if di >= 0 else zero
                 for l in range(B):
                     tmp[l] = src[l]
-                for j in range(Nm):
+                for j in range(Nm if on_any[i] else 0):
                     pr, dpj = phi[i, j], dp[nv + j]
                     for l in range(B):
                         tmp[l] -= pr[l] * dpj[l]
@@ -184,7 +189,7 @@ def _batch_kernel(Cv, Kv, Sv_inv, cb, kb, sb_inv, two_zeta_omega, dof, kt, P, of
                     rk = rhs[di]
                     for l in range(B):
                         rk[l] += tmp[l]
-                for j in range(Nm):
+                for j in range(Nm if on_any[i] else 0):
                     pr, rk = phi[i, j], rhs[nv + j]
                     for l in range(B):
                         rk[l] += tmp2[l] * pr[l]
@@ -209,7 +214,7 @@ def _batch_kernel(Cv, Kv, Sv_inv, cb, kb, sb_inv, two_zeta_omega, dof, kt, P, of
                 src = zz[dpp] if dpp >= 0 else zero
                 for l in range(B):
                     g[l] = src[l]
-                for j in range(Nm):
+                for j in range(Nm if on_any[p] else 0):
                     pr, zj = phi[p, j], zz[nv + j]
                     for l in range(B):
                         g[l] -= pr[l] * zj[l]
@@ -218,7 +223,7 @@ def _batch_kernel(Cv, Kv, Sv_inv, cb, kb, sb_inv, two_zeta_omega, dof, kt, P, of
                     src = Sv_inv[dpp, dq] if (dpp >= 0 and dq >= 0) else zero
                     for l in range(B):
                         tmp[l] = src[l]
-                    for j in range(Nm):
+                    for j in range(Nm if (on_any[p] and on_any[q]) else 0):
                         pp, pq = phi[p, j], phi[q, j]
                         sbj = sb_inv[j]
                         for l in range(B):
@@ -283,7 +288,7 @@ def _batch_kernel(Cv, Kv, Sv_inv, cb, kb, sb_inv, two_zeta_omega, dof, kt, P, of
                         ak, sk = ath[k], Sv_inv[k, dpp]
                         for l in range(B):
                             ak[l] -= sk[l] * yp[l]
-                for j in range(Nm):
+                for j in range(Nm if on_any[p] else 0):
                     ak, pr = ath[nv + j], phi[p, j]
                     sbj = sb_inv[j]
                     for l in range(B):
@@ -299,7 +304,7 @@ def _batch_kernel(Cv, Kv, Sv_inv, cb, kb, sb_inv, two_zeta_omega, dof, kt, P, of
                 else:
                     for l in range(B):
                         tmp[l] = 0.0
-                for j in range(Nm):
+                for j in range(Nm if on_any[i] else 0):
                     pr, dpj, aj = phi[i, j], dp[nv + j], ath[nv + j]
                     for l in range(B):
                         tmp[l] -= pr[l] * (dpj[l] + s_fac * aj[l])
