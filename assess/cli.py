@@ -353,6 +353,260 @@ def sweep(span, mass_per_length, youngs_modulus, inertia, damping, bridge_file, 
             click.echo(f"  {label_}: {f}")
 
 
+# -- studies -------------------------------------------------------------------------------
+def campaign_options(f):
+    opts = [
+        click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
+                     help="Output folder (results, figures, checkpoints). "
+                          "[default: out/<study>]"),
+        click.option("--workers", type=int, default=None,
+                     help="Local worker processes. [default: all cores]"),
+        click.option("--scheduler", default=None,
+                     help="Address of a Dask distributed scheduler, e.g. tcp://127.0.0.1:8786."),
+        click.option("--seed", type=int, default=0, show_default=True,
+                     help="Root seed of the road profiles (and the fleet)."),
+        click.option("--progress/--no-progress", default=None,
+                     help="Progress bar on stderr [default: when stderr is a terminal]."),
+        click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON."),
+    ]
+    for o in reversed(opts):
+        f = o(f)
+    return f
+
+
+def _check_workers(workers):
+    if workers is not None and workers < 1:
+        raise ConfigError(f"workers = {workers}: must be a whole number >= 1")
+
+
+def _run_campaigns(named, out_dir, workers, scheduler, progress):
+    """Run (name, tasks) campaigns with one progress bar; write results/<name>.csv."""
+    import time
+
+    from tqdm import tqdm
+
+    from assess.io.report import write_rows_csv
+    from assess.studies.paper import run_campaign
+
+    _check_workers(workers)
+    out = Path(out_dir)
+    total = sum(t.n_crossings for _, tasks in named for t in tasks)
+    show = sys.stderr.isatty() if progress is None else progress
+    results = {}
+    t0 = time.perf_counter()
+    with tqdm(total=total, unit="crossing", disable=not show, file=sys.stderr,
+              smoothing=0.05) as bar:
+        for name, tasks in named:
+            bar.set_description(name)
+            rows = run_campaign(tasks, workers=workers, scheduler=scheduler,
+                                checkpoint=out / "checkpoints" / name, progress=bar.update)
+            write_rows_csv(out / "results" / f"{name}.csv", rows)
+            results[name] = rows
+    return results, time.perf_counter() - t0
+
+
+def _print_summary(results, as_json, seconds, out_dir):
+    from assess.studies.campaigns import summarize
+
+    table = {name: summarize(rows, ("span_m", "damping", "road")) for name, rows in
+             results.items()}
+    if as_json:
+        click.echo(json.dumps({name: [{"span_m": k[0], "damping": k[1], "road": k[2], **v}
+                                      for k, v in t.items()] for name, t in table.items()}))
+        return
+    for name, t in table.items():
+        click.echo(f"{name}: {sum(v['n'] for v in t.values())} crossings")
+        click.echo(f"  {'span':>5s} {'zeta':>5s} {'road':>6s} {'n':>6s}  {'FDAF mean/95/99':>21s}"
+                   f"  {'DAF mean/95/99':>21s}  {'DI diff %':>17s}  FDAF/DAF mean")
+        for (span, z, road), v in t.items():
+            click.echo(
+                f"  {span:5g} {100 * z:4.1f}% {road:>6s} {v['n']:6d}  "
+                f"{v['fdaf_mean']:.3f} {v['fdaf_p95']:.3f} {v['fdaf_p99']:.3f}  "
+                f"{v['daf_mean']:.3f} {v['daf_p95']:.3f} {v['daf_p99']:.3f}  "
+                f"{v['di_diff_mean']:5.2f} {v['di_diff_p95']:5.2f} {v['di_diff_p99']:5.2f}  "
+                f"{v['safety_mean']:.4f}")
+    click.echo(f"{seconds:.1f} s; results in {Path(out_dir) / 'results'}")
+
+
+def _spans(text: str):
+    try:
+        spans = [float(x) for x in text.split(",")]
+    except ValueError:
+        raise ConfigError(f"spans = {text!r}: expected a comma list of preset spans, m") from None
+    return [beam_preset(s) for s in spans]
+
+
+def _convention(name):
+    from assess.model.road import convention
+
+    return convention(name)
+
+
+@cli.group()
+def study():
+    """The paper's studies: speed, damping, roughness, span, fleet."""
+
+
+@study.command("speed")
+@click.option("--span", type=float, default=25.0, show_default=True, help="Preset span, m.")
+@click.option("--speeds", default="30:150:1", show_default=True, help="km/h, start:stop:step.")
+@campaign_options
+def study_speed(span, speeds, out_dir, workers, scheduler, seed, progress, as_json):
+    """DAF, FDAF and COP against speed on a smooth road (Fig. 6)."""
+    from assess.studies.campaigns import sweep_tasks
+    from assess.studies.speed import parse_speed_range
+
+    out_dir = out_dir or "out/speed"
+    sp = [_speed(v) for v in parse_speed_range(speeds)]
+    results, secs = _run_campaigns([("speed", sweep_tasks("speed", [beam_preset(span)], sp,
+                                                           seed))],
+                                   out_dir, workers, scheduler, progress)
+    _figures(out_dir, results)
+    _print_summary(results, as_json, secs, out_dir)
+
+
+@study.command("damping")
+@click.option("--span", type=float, default=25.0, show_default=True, help="Preset span, m.")
+@click.option("--dampings", default="0.015,0.03,0.06", show_default=True,
+              help="Beam damping ratios, comma list.")
+@click.option("--speeds", default="30:150:1", show_default=True, help="km/h, start:stop:step.")
+@campaign_options
+def study_damping(span, dampings, speeds, out_dir, workers, scheduler, seed, progress, as_json):
+    """FDAF and the DI difference against speed for several damping ratios (Fig. 7)."""
+    from assess.studies.campaigns import sweep_tasks, with_damping
+    from assess.studies.speed import parse_speed_range
+
+    out_dir = out_dir or "out/damping"
+    try:
+        zs = [float(z) for z in dampings.split(",")]
+    except ValueError:
+        raise ConfigError(f"dampings = {dampings!r}: expected a comma list of ratios") from None
+    beams = with_damping(beam_preset(span), zs)
+    sp = [_speed(v) for v in parse_speed_range(speeds)]
+    results, secs = _run_campaigns([("damping", sweep_tasks("damping", beams, sp, seed))],
+                                   out_dir, workers, scheduler, progress)
+    _figures(out_dir, results)
+    _print_summary(results, as_json, secs, out_dir)
+
+
+def roughness_options(f):
+    opts = [
+        click.option("--classes", default="smooth,A,B,C", show_default=True,
+                     help="Road classes, comma list (smooth and ISO 8608 A-H)."),
+        click.option("--profiles", type=int, default=200, show_default=True,
+                     help="Random profiles per class."),
+        click.option("--speeds", default="50:150:1", show_default=True,
+                     help="km/h, start:stop:step."),
+        click.option("--approach", type=float, default=None,
+                     help="Approach length on rough roads, m. [default: 100]"),
+        click.option("--convention", default="cantero2009", show_default=True,
+                     help="Road-profile convention: cantero2009 (reproduces the paper) or "
+                          "iso8608 (docs/STUDIES.md)."),
+    ]
+    for o in reversed(opts):
+        f = o(f)
+    return f
+
+
+def _roughness(name, beams, classes, profiles, speeds, approach, convention, out_dir, workers,
+               scheduler, seed, progress, as_json):
+    from assess.studies.campaigns import roughness_tasks
+    from assess.studies.speed import parse_speed_range
+
+    sp = [_speed(v) for v in parse_speed_range(speeds)]
+    tasks = roughness_tasks(beams, classes.split(","), profiles, sp, seed, approach,
+                            _convention(convention), study="span")
+    results, secs = _run_campaigns([("span", tasks)], out_dir, workers, scheduler, progress)
+    _figures(out_dir, results)
+    _print_summary(results, as_json, secs, out_dir)
+
+
+@study.command("roughness")
+@click.option("--span", type=float, default=25.0, show_default=True, help="Preset span, m.")
+@roughness_options
+@campaign_options
+def study_roughness(span, classes, profiles, speeds, approach, convention, out_dir, workers,
+                    scheduler, seed, progress, as_json):
+    """Road roughness: every profile of every class at every speed (Table 3, Figs. 8-10)."""
+    _roughness("roughness", [beam_preset(span)], classes, profiles, speeds, approach,
+               convention, out_dir or "out/roughness", workers, scheduler, seed, progress,
+               as_json)
+
+
+@study.command("span")
+@click.option("--spans", default="15,25,35,70", show_default=True, help="Preset spans, m.")
+@roughness_options
+@campaign_options
+def study_span(spans, classes, profiles, speeds, approach, convention, out_dir, workers,
+               scheduler, seed, progress, as_json):
+    """The roughness study on every span (Tables 4-7)."""
+    _roughness("span", _spans(spans), classes, profiles, speeds, approach, convention,
+               out_dir or "out/span", workers, scheduler, seed, progress, as_json)
+
+
+@study.command("fleet")
+@click.option("--spans", default="15,25,35,70", show_default=True, help="Preset spans, m.")
+@click.option("--classes", default="smooth,A,B,C", show_default=True,
+              help="Road classes, comma list.")
+@click.option("--trucks", type=int, default=100_000, show_default=True,
+              help="Trucks drawn from Table 8.")
+@click.option("--selected", type=int, default=500, show_default=True,
+              help="Trucks with the largest static mid-span moment analysed dynamically.")
+@click.option("--profiles", type=int, default=100, show_default=True,
+              help="Profiles per class.")
+@click.option("--convention", default="cantero2009", show_default=True,
+              help="Road-profile convention: cantero2009 or iso8608.")
+@campaign_options
+def study_fleet(spans, classes, trucks, selected, profiles, convention, out_dir, workers,
+                scheduler, seed, progress, as_json):
+    """Monte Carlo fleet from weigh-in-motion statistics (section 4, Figs. 11-12)."""
+    from assess.studies.campaigns import fleet_tasks
+
+    out_dir = out_dir or "out/fleet"
+    tasks = fleet_tasks(_spans(spans), classes.split(","), trucks, selected, profiles, seed,
+                        _convention(convention))
+    results, secs = _run_campaigns([("fleet", tasks)], out_dir, workers, scheduler, progress)
+    _figures(out_dir, results)
+    _print_summary(results, as_json, secs, out_dir)
+
+
+def _figures(out_dir, results):
+    from assess.io.report import write_figures
+
+    write_figures(out_dir, results)
+
+
+@cli.command()
+@click.option("--quick", is_flag=True, help="A small version with the same outputs (minutes).")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
+              help="Output folder. [default: out/paper or out/paper-quick]")
+@click.option("--workers", type=int, default=None, help="Local worker processes.")
+@click.option("--scheduler", default=None, help="Dask scheduler address.")
+@click.option("--seed", type=int, default=0, show_default=True, help="Root seed.")
+@click.option("--convention", default="cantero2009", show_default=True,
+              help="Road-profile convention of the main results.")
+@click.option("--progress/--no-progress", default=None, help="Progress bar on stderr.")
+def paper(quick, out_dir, workers, scheduler, seed, convention, progress):
+    """Run every study of the paper and write results, figures and a report side by side
+    with the paper's tables. An interrupted run resumes where it stopped."""
+    from assess.io.report import write_figures, write_report
+    from assess.studies.paper import PaperScale, paper_campaigns
+
+    scale = PaperScale.quick() if quick else PaperScale.full()
+    out_dir = out_dir or ("out/paper-quick" if quick else "out/paper")
+    named = paper_campaigns(scale, seed, _convention(convention))
+    results, secs = _run_campaigns(named, out_dir, workers, scheduler, progress)
+    write_figures(out_dir, results)
+    import os
+
+    where = scheduler or f"{workers or os.cpu_count()} local worker(s)"
+    rep = write_report(out_dir, results, {"scale": "quick" if quick else "full (the paper's)",
+                                          "convention": convention, "seed": seed,
+                                          "seconds": secs, "workers": where})
+    click.echo(f"{sum(len(r) for r in results.values())} crossings in {secs:.0f} s; "
+               f"report: {rep}")
+
+
 def _discover(group: click.Group) -> None:
     """Add the commands other packages contribute through the ``spanwise.commands`` group."""
     for ep in entry_points(group="spanwise.commands"):

@@ -389,8 +389,11 @@ def simulate_batch(
     :func:`assess.model.simulate` followed by ``metrics()``, crossing by crossing.
     """
     out: list[CrossingMetrics] = []
-    for start in range(0, len(cases), LANES):
-        out.extend(_run_chunk(list(cases[start:start + LANES]), beam, settings))
+    # balanced chunks: 101 cases run as 7 chunks of 14-15 lanes, not 6 of 16 and one of 5
+    n_chunks = max(1, math.ceil(len(cases) / LANES))
+    size = math.ceil(len(cases) / n_chunks) if cases else 0
+    for start in range(0, len(cases), max(size, 1)):
+        out.extend(_run_chunk(list(cases[start:start + size]), beam, settings))
     return out
 
 
@@ -417,47 +420,61 @@ def _run_chunk(cases: list[CrossingCase], beam: Beam, settings: Settings):
         approach[l] = approach_for(c.road, c.approach)
         length = prepared[l][0].vehicle.length
         steps[l] = int(math.ceil((approach[l] + L + length) / sp / dt - 1e-9))
-    n_max = int(steps.max())
+    # Each lane's approach runs by the linear recurrence up to its own first step on the span
+    # (s_l); the kernel then starts every lane at its s_l, so lanes of different speeds enter
+    # the span together and the chunk is as long as its longest time on the span.
+    n = nv + N
+    d0, vel0, a0 = np.zeros((n, B)), np.zeros((n, B)), np.zeros((n, B))
+    start = np.zeros(B, np.int64)
+    first_rows = []
+    for l, c in enumerate(cases):
+        sys = prepared[l][0]
+        x0 = -approach[l] - sys.vehicle.axle_offsets
+        rough = c.road is not None and not c.road.is_smooth
+        if rough:
+            c.road.check_covers(float(x0[-1]), float(x0[0] + speeds[l] * steps[l] * dt))
+        s0 = min(first_live_step(-approach[l], speeds[l], dt, theta), int(steps[l]))
+        if rough:
+            ra = c.road.elevation_along(x0, speeds[l], dt, s0 + 1)
+            rt = c.road.elevation_along(x0, speeds[l], dt, s0, theta * dt)
+        else:
+            ra, rt = np.zeros((s0 + 1, na)), np.zeros((s0, na))
+        Z, Zd, Zdd = (np.empty((s0 + 1, n)) for _ in range(3))
+        Fa = np.empty((s0 + 1, na))
+        s0 = approach_rows(sys, -approach[l], speeds[l], dt, s0, ra, rt, theta, Z, Zd, Zdd, Fa,
+                           store=False)
+        start[l] = s0
+        d0[:, l], vel0[:, l], a0[:, l] = Z[s0], Zd[s0], Zdd[s0]
+        first_rows.append(Fa[s0].copy())
+    live = steps - start
+    n_live = int(live.max())
     Cv = np.empty((nv, nv, B))
     Kv = np.empty((nv, nv, B))
     Sv = np.empty((nv, nv, B))
     kt = np.empty((na, B))
     P = np.empty((na, B))
     offs = np.empty((na, B))
-    r_n = np.zeros((B, n_max + 1, na))
-    r_th = np.zeros((B, n_max, na))
+    r_n = np.zeros((B, n_live + 1, na))
+    r_th = np.zeros((B, n_live, na))
+    x_start = np.empty(B)  # front-axle position at each lane's first kernel step
     for l, (c, (sys, Sv_inv, _)) in enumerate(zip(cases, prepared, strict=True)):
         v = sys.vehicle
         Cv[:, :, l], Kv[:, :, l], Sv[:, :, l] = v.damping, v.stiffness, Sv_inv
         kt[:, l], P[:, l], offs[:, l] = v.tyre_stiffness, v.static_loads, v.axle_offsets
-        x0 = -approach[l] - v.axle_offsets
+        x_start[l] = -approach[l] + speeds[l] * start[l] * dt
         if c.road is not None and not c.road.is_smooth:
-            c.road.check_covers(float(x0[-1]), float(x0[0] + speeds[l] * steps[l] * dt))
-            c.road.elevation_along(x0, speeds[l], dt, n_max + 1, out=r_n[l])
-            c.road.elevation_along(x0, speeds[l], dt, n_max, theta * dt, out=r_th[l])
-    # The approach of each lane by the linear recurrence, up to the first step at which any
-    # lane reaches the span (or from the start if a wheel comes near lifting in any lane).
-    step0 = min(first_live_step(-approach[l], speeds[l], dt, theta) for l in range(B))
-    n = nv + N
-    d0, vel0, a0 = np.zeros((n, B)), np.zeros((n, B)), np.zeros((n, B))
-    Ft = np.empty((B, n_max + 1, na))
-    ML = np.zeros((B, n_max + 1, N))
-    rows = [None] * B
+            xl = x_start[l] - v.axle_offsets
+            c.road.elevation_along(xl, speeds[l], dt, n_live + 1, out=r_n[l])
+            c.road.elevation_along(xl, speeds[l], dt, n_live, theta * dt, out=r_th[l])
+    Ft = np.empty((B, n_live + 1, na))
+    ML = np.zeros((B, n_live + 1, N))
     for l in range(B):
-        sys = prepared[l][0]
-        Z, Zd, Zdd = (np.empty((step0 + 1, n)) for _ in range(3))
-        got = approach_rows(sys, -approach[l], speeds[l], dt, step0, r_n[l], r_th[l], theta,
-                            Z, Zd, Zdd, Ft[l])
-        rows[l] = (Z, Zd, Zdd, got)
-    if any(r[3] != step0 for r in rows):
-        step0 = 0
-    for l, (Z, Zd, Zdd, _) in enumerate(rows):
-        d0[:, l], vel0[:, l], a0[:, l] = Z[step0], Zd[step0], Zdd[step0]
+        Ft[l, 0] = first_rows[l]
     _, _, sb_inv = prepared[0]
     uplift = np.zeros(B, np.int64)
     two_zeta_omega = 2.0 * beam.damping * sys0.omega
     _batch_kernel(Cv, Kv, Sv, sys0.c_b, sys0.k_b, sb_inv, two_zeta_omega, v0.axle_dof, kt, P,
-                  offs, float(L), -approach, speeds, float(dt), int(step0), n_max, steps,
+                  offs, float(L), x_start, speeds, float(dt), 0, n_live, live,
                   r_n, r_th, float(theta), d0, vel0, a0,
                   1.0 if settings.damping_moment else 0.0, Ft, ML, uplift)
     xs = section_grid(L, settings.section_spacing)
@@ -465,10 +482,12 @@ def _run_chunk(cases: list[CrossingCase], beam: Beam, settings: Settings):
     out = []
     for l in range(B):
         sys = prepared[l][0]
-        n_t = steps[l] + 1
-        x0 = -approach[l] - sys.vehicle.axle_offsets
+        n_t = int(live[l]) + 1
+        # before its first kernel step a lane has no axle on the span: M = 0 there
         best, g, t_best, mid, _ = field_maximum(
-            xs, L, kappa, x0, speeds[l], dt, Ft[l, :n_t], ML[l, :n_t])
+            xs, L, kappa, x_start[l] - sys.vehicle.axle_offsets, speeds[l], dt,
+            Ft[l, :n_t], ML[l, :n_t])
+        t_best += start[l] * dt
         static_cop, static_max, ref = _static_reference(sys, settings.section_spacing)
         out.append(CrossingMetrics(
             daf=mid / ref, fdaf=best / ref, cop=float(xs[g]), time_of_max=t_best,

@@ -541,10 +541,11 @@ def approach_transition(sys: CoupledSystem, dt: float, theta: float):
 
 
 @numba.njit(cache=True, boundscheck=False, fastmath=True)
-def _approach_steps(AT, BT, r_theta, r_n, n_h, dof, kt, P, margin, Z, Zd, Zdd, Ft):
+def _approach_steps(AT, BT, r_theta, r_n, n_h, dof, kt, P, margin, Z, Zd, Zdd, Ft, store):
     """Rows 1..n_h of Z, Zd, Zdd, Ft from row 0 by s <- A s + B r_theta (s = (u, u', u''));
-    the beam rows stay 0. Takes A^T and B^T so that the inner loops run along contiguous
-    columns. Returns False as soon as a tyre force drops below ``margin`` of its static load.
+    the beam rows stay 0 (only row n_h is written unless ``store``). Takes A^T and B^T so
+    that the inner loops run along contiguous columns. Returns False as soon as a tyre force
+    drops below ``margin`` of its static load.
     """
     nv = AT.shape[0] // 3
     m = 3 * nv
@@ -571,6 +572,15 @@ def _approach_steps(AT, BT, r_theta, r_n, n_h, dof, kt, P, margin, Z, Zd, Zdd, F
         for p in range(m):
             cur[p] = nxt[p]
         row = k + 1
+        for i in range(na):
+            y = cur[dof[i]] if dof[i] >= 0 else 0.0
+            f = P[i] + kt[i] * (y + r_n[row, i])
+            if f < margin * P[i]:
+                return False
+            if store or row == n_h:
+                Ft[row, i] = f
+        if not (store or row == n_h):
+            continue
         for p in range(nv):
             Z[row, p] = cur[p]
             Zd[row, p] = cur[nv + p]
@@ -579,12 +589,6 @@ def _approach_steps(AT, BT, r_theta, r_n, n_h, dof, kt, P, margin, Z, Zd, Zdd, F
             Z[row, p] = 0.0
             Zd[row, p] = 0.0
             Zdd[row, p] = 0.0
-        for i in range(na):
-            y = cur[dof[i]] if dof[i] >= 0 else 0.0
-            f = P[i] + kt[i] * (y + r_n[row, i])
-            if f < margin * P[i]:
-                return False
-            Ft[row, i] = f
     return True
 
 
@@ -605,9 +609,11 @@ def approach(sys, x_front0, speed, dt, n_steps, r_n, r_theta, theta, Z, Zd, Zdd,
     return approach_rows(sys, x_front0, speed, dt, step0, r_n, r_theta, theta, Z, Zd, Zdd, Ft)
 
 
-def approach_rows(sys, x_front0, speed, dt, step0, r_n, r_theta, theta, Z, Zd, Zdd, Ft) -> int:
+def approach_rows(sys, x_front0, speed, dt, step0, r_n, r_theta, theta, Z, Zd, Zdd, Ft,
+                  store: bool = True) -> int:
     """Rows 0..step0 by the linear recurrence of :func:`approach_transition` when no wheel
     comes near lifting (returns step0); otherwise only row 0, static equilibrium (returns 0).
+    With ``store`` False only rows 0 and step0 are written.
     """
     v = sys.vehicle
     nv = v.n_dof
@@ -624,7 +630,7 @@ def approach_rows(sys, x_front0, speed, dt, step0, r_n, r_theta, theta, Z, Zd, Z
     _, _, AT, BT = approach_transition(sys, float(dt), float(theta))
     ok = _approach_steps(AT, BT, np.ascontiguousarray(r_theta), np.ascontiguousarray(r_n),
                          step0, v.axle_dof, v.tyre_stiffness, v.static_loads,
-                         APPROACH_CONTACT_MARGIN, Z, Zd, Zdd, Ft)
+                         APPROACH_CONTACT_MARGIN, Z, Zd, Zdd, Ft, store)
     return step0 if ok else 0
 
 

@@ -30,8 +30,8 @@ import numpy as np
 
 from assess.errors import ConfigError, ProfileCoverageError, check_positive
 
-__all__ = ["ISO8608", "ISO_CLASSES", "ProfileConvention", "RoadProfile", "iso8608_profile",
-           "smooth_road"]
+__all__ = ["CANTERO2009", "CONVENTIONS", "ISO8608", "ISO_CLASSES", "ProfileConvention",
+           "RoadProfile", "convention", "iso8608_profile", "smooth_road"]
 
 # G_d(n_0), m^3, geometric mean of each ISO 8608 class.
 ISO_CLASSES: dict[str, float] = {c: 16e-6 * 4.0**i for i, c in enumerate("ABCDEFGH")}
@@ -54,6 +54,9 @@ class ProfileConvention:
         Multiplier on the ISO class value G_d(n_0) (1 = geometric mean of the class range).
     dx : float
         Spacing of the generated profile, m.
+    patch_length : float
+        Length of the tyre contact patch, m: the profile a tyre feels is the moving average
+        of the road over this length (0 = point contact).
     """
 
     name: str = "iso8608"
@@ -63,11 +66,13 @@ class ProfileConvention:
     n_max: float = 10.0
     class_scale: float = 1.0
     dx: float = 0.01
+    patch_length: float = 0.0
 
     def __post_init__(self) -> None:
         check_positive("profile n0", self.n0, "cycles/m")
         check_positive("profile n_min", self.n_min, "cycles/m")
         check_positive("profile dx", self.dx, "m")
+        check_positive("profile patch length", self.patch_length, "m", allow_zero=True)
         if not self.n_max > self.n_min:
             raise ConfigError(
                 f"profile band n_max = {self.n_max:g} cycles/m must exceed n_min = "
@@ -81,6 +86,23 @@ class ProfileConvention:
 
 
 ISO8608 = ProfileConvention()
+
+# The convention the paper's rough-road tables imply (docs/STUDIES.md): the ISO 8608 PSD with
+# twice the geometric-mean class value - equivalently the upper bound of each ISO class, or
+# harmonic amplitudes sqrt(4 G_d dn) (a two-sided PSD read as one-sided).
+CANTERO2009 = ProfileConvention(name="cantero2009", class_scale=2.0)
+
+CONVENTIONS: dict[str, ProfileConvention] = {"iso8608": ISO8608, "cantero2009": CANTERO2009}
+
+
+def convention(name: str) -> ProfileConvention:
+    """The named road-profile convention ('iso8608' or 'cantero2009')."""
+    try:
+        return CONVENTIONS[name]
+    except KeyError:
+        raise ConfigError(
+            f"convention = {name!r}: allowed are " + ", ".join(CONVENTIONS)
+        ) from None
 
 
 @dataclass(frozen=True, eq=False)
@@ -248,6 +270,12 @@ def iso8608_profile(
     phi = rng.uniform(0.0, 2.0 * math.pi, size=n.size)
     # irfft(X)[m] = sum_k A_k cos(2 pi k m / N + phi_k) when X_k = (N/2) A_k e^{i phi_k}
     X = 0.5 * N * amp * np.exp(1j * phi)
-    r = np.fft.irfft(X, n=N)[:n_pts]
+    r = np.fft.irfft(X, n=N)
+    if c.patch_length > 0.0:
+        # moving average over the patch: multiply each harmonic by sinc(n a) (circular on the
+        # FFT record, which is longer than the stretch kept)
+        X = X * np.sinc(n * c.patch_length)
+        r = np.fft.irfft(X, n=N)
+    r = r[:n_pts]
     x = x_start + c.dx * np.arange(n_pts)
     return RoadProfile(x, r, name=f"ISO 8608 class {cls} ({c.name})")

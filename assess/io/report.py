@@ -1,0 +1,302 @@
+"""Results, figures and the Markdown report of the paper's studies (``spanwise paper``)."""
+
+from __future__ import annotations
+
+import csv
+import json
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from assess.model import ArticulatedTruck, beam_preset, simulate, static_summary  # noqa: E402
+from assess.studies.campaigns import ROW_FIELDS, summarize  # noqa: E402
+from assess.units import kmh_to_ms  # noqa: E402
+
+__all__ = ["PAPER_TABLES", "read_rows_csv", "write_figures", "write_report", "write_rows_csv"]
+
+# Tables 3, 5, 6, 7: road -> (FDAF, DAF, DI diff %) for mean, 95 %, 99 %
+PAPER_TABLES: dict[float, dict[str, tuple]] = {
+    25.0: {"smooth": ((1.058, 1.048, 1.00), (1.098, 1.085, 1.30), (1.106, 1.090, 1.60)),
+           "A": ((1.091, 1.073, 1.80), (1.181, 1.167, 1.40), (1.237, 1.213, 2.40)),
+           "B": ((1.143, 1.113, 3.00), (1.297, 1.275, 2.20), (1.375, 1.352, 2.30)),
+           "C": ((1.265, 1.203, 6.20), (1.551, 1.504, 4.70), (1.705, 1.665, 4.00))},
+    15.0: {"smooth": ((1.093, 1.056, 3.70), (1.231, 1.180, 5.10), (1.240, 1.195, 4.50)),
+           "A": ((1.129, 1.087, 4.20), (1.301, 1.247, 5.40), (1.373, 1.325, 4.80)),
+           "B": ((1.173, 1.125, 4.80), (1.392, 1.330, 6.20), (1.503, 1.454, 4.90)),
+           "C": ((1.302, 1.233, 6.90), (1.615, 1.540, 7.50), (1.797, 1.718, 7.90))},
+    35.0: {"smooth": ((1.037, 1.031, 0.60), (1.072, 1.067, 0.50), (1.073, 1.070, 0.30)),
+           "A": ((1.090, 1.069, 2.10), (1.178, 1.162, 1.60), (1.223, 1.203, 2.00)),
+           "B": ((1.160, 1.113, 4.70), (1.333, 1.292, 4.10), (1.424, 1.375, 4.90)),
+           "C": ((1.331, 1.226, 10.50), (1.668, 1.551, 11.70), (1.861, 1.727, 13.40))},
+    70.0: {"smooth": ((1.029, 1.021, 0.74), (1.058, 1.056, 0.19), (1.058, 1.057, 0.11)),
+           "A": ((1.118, 1.090, 2.83), (1.246, 1.221, 2.58), (1.304, 1.273, 3.09)),
+           "B": ((1.223, 1.186, 3.70), (1.484, 1.435, 4.87), (1.584, 1.542, 4.21)),
+           "C": ((1.462, 1.416, 4.64), (1.934, 1.876, 5.84), (2.081, 2.023, 5.85))},
+}
+TABLE_NUMBER = {25.0: 3, 15.0: 5, 35.0: 6, 70.0: 7}
+ROADS = ("smooth", "A", "B", "C")
+
+
+def write_rows_csv(path: str | Path, rows: Sequence[dict]) -> Path:
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    with p.open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(ROW_FIELDS))
+        w.writeheader()
+        w.writerows(rows)
+    return p
+
+
+def read_rows_csv(path: str | Path) -> list[dict]:
+    from assess.studies.runner import _parse
+
+    with Path(path).open(newline="") as fh:
+        return [_parse(r) for r in csv.DictReader(fh)]
+
+
+# -- the report ----------------------------------------------------------------------------
+def _span_table(summary: dict, span: float, alt: dict | None) -> list[str]:
+    paper = PAPER_TABLES[span]
+    lines = [
+        f"### Table {TABLE_NUMBER[span]}: L = {span:g} m",
+        "",
+        "| road | stat | FDAF paper | FDAF here | Δ | DAF paper | DAF here | Δ "
+        "| DI diff paper | DI diff here | Δ |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for road in ROADS:
+        s = summary.get((span, road))
+        if s is None:
+            continue
+        for k, stat in enumerate(("mean", "p95", "p99")):
+            pf, pd, pdi = paper[road][k]
+            f, d, di = s[f"fdaf_{stat}"], s[f"daf_{stat}"], s[f"di_diff_{stat}"]
+            lines.append(
+                f"| {road if k == 0 else ''} | {stat} | {pf:.3f} | {f:.3f} | {f - pf:+.3f} "
+                f"| {pd:.3f} | {d:.3f} | {d - pd:+.3f} | {pdi:.2f} % | {di:.2f} % "
+                f"| {di - pdi:+.2f} |")
+    lines.append("")
+    counts = ", ".join(f"{r} {summary[(span, r)]['n']}" for r in ROADS if (span, r) in summary)
+    lines.append(f"Crossings per road: {counts}.")
+    if alt:
+        lines += ["", "With the other road convention (mean FDAF / DAF, paper in brackets): "
+                  + "; ".join(f"{r} {alt[(span, r)]['fdaf_mean']:.3f} / "
+                              f"{alt[(span, r)]['daf_mean']:.3f} ({paper[r][0][0]:.3f} / "
+                              f"{paper[r][0][1]:.3f})" for r in ("A", "B", "C")
+                              if (span, r) in alt) + "."]
+    return lines + [""]
+
+
+def write_report(out: str | Path, results: dict[str, list[dict]], meta: dict) -> Path:
+    """report.md beside the results and figures in ``out``."""
+    out = Path(out)
+    span_rows = results.get("span", [])
+    summary = summarize(span_rows, ("span_m", "road"))
+    alt_name = next((k for k in results if k.startswith("span_") and k != "span"), None)
+    alt = summarize(results[alt_name], ("span_m", "road")) if alt_name else None
+    L = [
+        "# Spanwise: the paper's studies reproduced",
+        "",
+        "Cantero, González & OBrien (2009), *Maximum dynamic stress on bridges traversed by "
+        "moving loads*. Every table of the paper beside the one reproduced here, with the "
+        "differences; the figures are in `figures/`, every crossing in `results/`.",
+        "",
+        f"- scale: **{meta.get('scale')}**; road convention: **{meta.get('convention')}** "
+        f"(the other one, `{alt_name[5:] if alt_name else '-'}`, is shown under each table); "
+        f"seed {meta.get('seed')}",
+        f"- crossings: {sum(len(r) for r in results.values())}; wall time "
+        f"{meta.get('seconds', 0):.0f} s on {meta.get('workers')}",
+        "- '95 %' and '99 %' are the 95th and 99th percentiles of the crossings (the paper's "
+        "'confidence interval' columns); 'DI diff' is 100 (FDAF − DAF) of each statistic.",
+        "",
+        "## Section 3.1, Fig. 4: the static COP",
+        "",
+    ]
+    s = static_summary(ArticulatedTruck(), beam_preset(25))
+    L += [f"Static envelope maximum at **{s.static_cop:.2f} m** (paper 11.45 m), "
+          f"**{s.difference_pct:.2f} %** above the mid-span maximum (paper 0.96 %), with axle "
+          f"{s.cop_axle + 1} (the first of the tridem) over it.", ""]
+    m = simulate(ArticulatedTruck(), beam_preset(25), kmh_to_ms(90)).metrics()
+    L += ["## Section 3.2, Fig. 5: 25 m, 90 km/h, smooth road", "",
+          "| | paper | here |", "|---|---|---|",
+          f"| DAF | 1.061 | {m.daf:.3f} |", f"| FDAF | 1.077 | {m.fdaf:.3f} |",
+          f"| COP | 11.65 m | {m.cop:.2f} m |", ""]
+    sp = results.get("speed", [])
+    if sp:
+        near = min(sp, key=lambda r: abs(r["speed_kmh"] - 49))
+        L += ["## Section 3.3, Fig. 6: speed", "",
+              f"At {near['speed_kmh']:.0f} km/h DAF {near['daf']:.3f}, FDAF {near['fdaf']:.3f} "
+              "(paper: 0.999 / 1.024 near the bottom of its speed range); "
+              f"largest FDAF {max(r['fdaf'] for r in sp):.3f} at "
+              f"{max(sp, key=lambda r: r['fdaf'])['speed_kmh']:.0f} km/h.", ""]
+    dm = results.get("damping", [])
+    if dm:
+        L += ["## Section 3.3, Fig. 7: bridge damping", "", "| damping | mean FDAF | max FDAF "
+              "| mean DI diff |", "|---|---|---|---|"]
+        for z in sorted({r["damping"] for r in dm}):
+            g = [r for r in dm if r["damping"] == z]
+            L.append(f"| {100 * z:g} % | {np.mean([r['fdaf'] for r in g]):.3f} | "
+                     f"{max(r['fdaf'] for r in g):.3f} | "
+                     f"{np.mean([r['di_difference_pct'] for r in g]):.2f} % |")
+        L.append("")
+    if span_rows:
+        L += ["## Sections 3.4-3.5, Tables 3 and 5-7: road roughness and span", ""]
+        for span in (25.0, 15.0, 35.0, 70.0):
+            if any(k[0] == span for k in summary):
+                L += _span_table(summary, span, alt)
+    fl = results.get("fleet", [])
+    if fl:
+        fs = summarize(fl, ("span_m", "road"))
+        L += ["## Section 4, Table 8, Figs. 11-12: the fleet", "",
+              "| span | road | crossings | mean DAF | mean FDAF | p95 DAF | p95 FDAF "
+              "| mean DI diff | mean FDAF/DAF | p95 FDAF/DAF |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
+        for (span, road), s in fs.items():
+            L.append(f"| {span:g} m | {road} | {s['n']} | {s['daf_mean']:.3f} | "
+                     f"{s['fdaf_mean']:.3f} | {s['daf_p95']:.3f} | {s['fdaf_p95']:.3f} | "
+                     f"{s['di_diff_mean']:.2f} % | {s['safety_mean']:.4f} | "
+                     f"{s['safety_p95']:.4f} |")
+        L += ["", "The paper reports a 1-5 % DI difference depending on road roughness "
+              "(section 4); it gives the fleet results only as Figs. 11 and 12.", ""]
+    L += ["## Figures", ""]
+    for f in sorted((out / "figures").glob("*.png")):
+        L.append(f"![{f.stem}](figures/{f.name})")
+    p = out / "report.md"
+    p.write_text("\n".join(L) + "\n")
+    (out / "summary.json").write_text(json.dumps(
+        {name: {f"{k[0]:g} m {k[1]}": v for k, v in summarize(rows, ("span_m", "road")).items()}
+         for name, rows in results.items()}, indent=1))
+    return p
+
+
+# -- figures -------------------------------------------------------------------------------
+def _save(fig, path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+def write_figures(out: str | Path, results: dict[str, list[dict]]) -> list[Path]:
+    """Figs. 3-12 in the style of the paper, as far as the results allow."""
+    from assess.io.plots import plot_crossing, plot_static
+
+    fig_dir = Path(out) / "figures"
+    made = []
+    b25, truck = beam_preset(25), ArticulatedTruck()
+    # Fig. 3: static moment of a unit moving load at several sections
+    fig, ax = plt.subplots(figsize=(7, 4))
+    xi = np.linspace(0, 25, 501)
+    for xs in (2.5, 5.0, 7.5, 10.0, 12.5):
+        ax.plot(xi, np.where(xi <= xs, xi * (25 - xs) / 25, xs * (25 - xi) / 25), lw=1,
+                label=f"section {xs:g} m")
+    ax.plot(xi, xi * (25 - xi) / 25, "k--", label="envelope")
+    ax.set_xlabel("load position (m)")
+    ax.set_ylabel("moment per unit load (m)")
+    ax.set_title("Fig. 3: static bending moment due to a unit moving load (25 m)")
+    ax.legend(fontsize=8)
+    made.append(_save(fig, fig_dir / "fig03_unit_load.png"))
+    made.append(plot_static(static_summary(truck, b25), fig_dir / "fig04_static_envelope.png",
+                            "Fig. 4: static envelope of the 5-axle truck, 25 m"))
+    made.append(plot_crossing(simulate(truck, b25, kmh_to_ms(90)), fig_dir / "fig05_nbm.png"))
+    sp = sorted(results.get("speed", []), key=lambda r: r["speed_kmh"])
+    if sp:
+        fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 7), sharex=True)
+        v = [r["speed_kmh"] for r in sp]
+        a1.plot(v, [r["fdaf"] for r in sp], "k-", label="FDAF")
+        a1.plot(v, [r["daf"] for r in sp], "k:", label="DAF")
+        a1.legend()
+        a1.set_ylabel("amplification factor")
+        a2.plot(v, [r["cop_m"] for r in sp], "k.", ms=3)
+        a2.axhline(12.5, ls="--", color="0.5")
+        a2.set_ylim(0, 25)
+        a2.set_ylabel("COP (m)")
+        a2.set_xlabel("speed (km/h)")
+        fig.suptitle("Fig. 6: influence of speed, 25 m, smooth road")
+        made.append(_save(fig, fig_dir / "fig06_speed.png"))
+    dm = results.get("damping", [])
+    if dm:
+        fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 7), sharex=True)
+        for z, ls in zip(sorted({r["damping"] for r in dm}), ("-", "--", ":"), strict=False):
+            g = sorted((r for r in dm if r["damping"] == z), key=lambda r: r["speed_kmh"])
+            v = [r["speed_kmh"] for r in g]
+            a1.plot(v, [r["fdaf"] for r in g], "k" + ls, label=f"{100 * z:g} %")
+            a2.plot(v, [r["di_difference_pct"] for r in g], "k" + ls)
+        a1.set_ylabel("FDAF")
+        a1.legend(title="damping")
+        a2.set_ylabel("DI difference (%)")
+        a2.set_xlabel("speed (km/h)")
+        fig.suptitle("Fig. 7: influence of bridge damping, 25 m")
+        made.append(_save(fig, fig_dir / "fig07_damping.png"))
+    rows25 = [r for r in results.get("span", []) if r["span_m"] == 25.0 and r["road"] != "smooth"]
+    if rows25:
+        styles = {"A": "-", "B": "--", "C": ":"}
+        fig, ax = plt.subplots(figsize=(7, 4))
+        for c, ls in styles.items():
+            cop = [r["cop_m"] for r in rows25 if r["road"] == c]
+            if cop:
+                h, e = np.histogram(cop, bins=np.arange(0, 25.5, 0.5))
+                ax.plot(0.5 * (e[1:] + e[:-1]), h / len(cop), "k" + ls, label=f"class {c}")
+        ax.axvline(12.5, color="0.5", lw=0.8)
+        ax.set_xlabel("COP (m)")
+        ax.set_ylabel("fraction of crossings")
+        ax.legend()
+        ax.set_title("Fig. 8: critical observation points, 25 m")
+        made.append(_save(fig, fig_dir / "fig08_cop_histograms.png"))
+        fig, axs = plt.subplots(1, 3, figsize=(14, 4), sharey=True)
+        for ax, c in zip(axs, styles, strict=True):
+            g = [r for r in rows25 if r["road"] == c]
+            if g:
+                h = ax.hist2d([r["daf"] for r in g], [r["di_difference_pct"] for r in g],
+                              bins=30, cmap="Greys")
+                fig.colorbar(h[3], ax=ax)
+            ax.set_title(f"class {c}")
+            ax.set_xlabel("DAF")
+        axs[0].set_ylabel("DI difference (%)")
+        fig.suptitle("Fig. 9: DI difference against DAF, 25 m")
+        made.append(_save(fig, fig_dir / "fig09_di_difference_2d.png"))
+        fig, axs = plt.subplots(1, 3, figsize=(14, 4), sharey=True)
+        for ax, c in zip(axs, styles, strict=True):
+            g = [r for r in rows25 if r["road"] == c]
+            if g:
+                bins = np.linspace(0.9, max(r["fdaf"] for r in g) + 0.02, 40)
+                ax.hist([r["fdaf"] for r in g], bins=bins, histtype="step", color="k",
+                        label="FDAF")
+                ax.hist([r["daf"] for r in g], bins=bins, histtype="step", color="k", ls=":",
+                        label="DAF")
+            ax.set_title(f"class {c}")
+            ax.legend()
+        fig.suptitle("Fig. 10: histograms of DAF (dotted) and FDAF (solid), 25 m")
+        made.append(_save(fig, fig_dir / "fig10_daf_fdaf_histograms.png"))
+    fl = results.get("fleet", [])
+    if fl:
+        fs = summarize(fl, ("span_m", "road"))
+        marks = {"smooth": ".", "A": "o", "B": "x", "C": "*"}
+        fig, ax = plt.subplots(figsize=(7, 4.5))
+        fig2, ax2 = plt.subplots(figsize=(7, 4.5))
+        for road, mk in marks.items():
+            spans = sorted(k[0] for k in fs if k[1] == road)
+            if not spans:
+                continue
+            ax.plot(spans, [fs[(s, road)]["fdaf_p95"] for s in spans], color="k", ls="-",
+                    marker=mk, label=f"FDAF {road}")
+            ax.plot(spans, [fs[(s, road)]["daf_p95"] for s in spans], color="k", ls="--",
+                    marker=mk, label=f"DAF {road}")
+            ax2.plot(spans, [fs[(s, road)]["di_diff_mean"] for s in spans], color="k", ls="-",
+                     marker=mk, label=road)
+        ax.set_xlabel("span (m)")
+        ax.set_ylabel("95th percentile")
+        ax.legend(fontsize=7, ncol=2)
+        ax.set_title("Fig. 11: DAF (dashed) and FDAF (solid) of the fleet")
+        ax2.set_xlabel("span (m)")
+        ax2.set_ylabel("mean DI difference (%)")
+        ax2.legend()
+        ax2.set_title("Fig. 12: mean DI difference between DAF and FDAF, fleet")
+        made.append(_save(fig, fig_dir / "fig11_fleet_factors.png"))
+        made.append(_save(fig2, fig_dir / "fig12_fleet_di_difference.png"))
+    return made

@@ -1,0 +1,83 @@
+"""Every study of the paper, at the paper's scale or a quick one, into one results set.
+
+:func:`paper_campaigns` lists the campaigns (name, tasks) of ``spanwise paper``;
+:func:`run_campaign` runs one through :mod:`assess.studies.runner`. Writing results,
+figures and the report is the job of :mod:`assess.io.report`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from assess.model.beam import BEAM_PRESETS, beam_preset
+from assess.model.road import CANTERO2009, ISO8608, ProfileConvention
+from assess.studies.campaigns import (
+    ProfileTask,
+    fleet_tasks,
+    roughness_tasks,
+    run_profile_task,
+    sweep_tasks,
+    with_damping,
+)
+from assess.studies.runner import run_tasks
+from assess.units import kmh_to_ms
+
+__all__ = ["PaperScale", "paper_campaigns", "run_campaign"]
+
+
+@dataclass(frozen=True)
+class PaperScale:
+    """How big each study is. ``full()`` is the paper's scale, ``quick()`` a small one."""
+
+    sweep_kmh: tuple[float, ...]
+    rough_kmh: tuple[float, ...]
+    profiles: int
+    alt_profiles: int
+    fleet_trucks: int
+    fleet_selected: int
+    fleet_profiles: int
+
+    @classmethod
+    def full(cls) -> PaperScale:
+        return cls(tuple(np.arange(30.0, 151.0)), tuple(np.arange(50.0, 151.0)), 200, 50,
+                   100_000, 500, 100)
+
+    @classmethod
+    def quick(cls) -> PaperScale:
+        return cls(tuple(np.arange(30.0, 151.0, 2.0)), tuple(np.arange(50.0, 151.0, 5.0)), 10,
+                   4, 5_000, 25, 6)
+
+
+def paper_campaigns(scale: PaperScale, seed: int = 0,
+                    convention: ProfileConvention = CANTERO2009) -> list[tuple[str, list]]:
+    """(name, tasks) of every campaign behind the paper's tables and figures."""
+    spans = [BEAM_PRESETS[s] for s in sorted(BEAM_PRESETS)]
+    b25 = beam_preset(25)
+    sweep = [kmh_to_ms(v) for v in scale.sweep_kmh]
+    rough = [kmh_to_ms(v) for v in scale.rough_kmh]
+    alt = ISO8608 if convention.name != ISO8608.name else CANTERO2009
+    return [
+        ("speed", sweep_tasks("speed", [b25], sweep, seed)),
+        ("damping", sweep_tasks("damping", with_damping(b25, (0.015, 0.03, 0.06)), sweep,
+                                seed)),
+        ("span", roughness_tasks(spans, ("smooth", "A", "B", "C"), scale.profiles, rough, seed,
+                                 convention=convention, study="span")),
+        (f"span_{alt.name}", roughness_tasks(spans, ("A", "B", "C"), scale.alt_profiles, rough,
+                                             seed, convention=alt, study="span")),
+        ("fleet", fleet_tasks(spans, ("smooth", "A", "B", "C"), scale.fleet_trucks,
+                              scale.fleet_selected, scale.fleet_profiles, seed,
+                              convention=convention)),
+    ]
+
+
+def run_campaign(tasks: list[ProfileTask], *, workers: int | None = None,
+                 scheduler: str | None = None, checkpoint=None,
+                 progress: Callable[[int], None] | None = None) -> list[dict]:
+    """Rows of every crossing of a campaign, in task order."""
+    per_task = run_tasks(run_profile_task, tasks, workers=workers, scheduler=scheduler,
+                         checkpoint=checkpoint, progress=progress,
+                         weight=lambda t: t.n_crossings)
+    return [r for rows in per_task for r in rows]

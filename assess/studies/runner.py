@@ -1,0 +1,169 @@
+"""Map independent tasks on a local process pool or a Dask cluster, with resume.
+
+A campaign is a list of tasks, each a picklable, frozen description that a pure function
+turns into rows (one per crossing). Every task carries its own random seed (derived with
+``numpy.random.SeedSequence.spawn`` when the task list is built), so the rows do not depend
+on where, in which order or by how many workers the tasks run.
+
+With a checkpoint folder every finished task is written there at once (an atomic rename),
+and a campaign started again with the same folder runs only the tasks that are missing; a
+manifest of the task list makes sure a folder is never resumed with different tasks.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+import logging
+import os
+import pickle
+from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from pathlib import Path
+
+from assess.errors import ConfigError
+
+__all__ = ["run_tasks"]
+
+log = logging.getLogger(__name__)
+
+Row = dict
+
+
+def _digest(tasks: Sequence) -> str:
+    h = hashlib.sha256()
+    for t in tasks:
+        h.update(pickle.dumps(t, protocol=4))
+    return h.hexdigest()
+
+
+class _Checkpoint:
+    def __init__(self, folder: Path, tasks: Sequence):
+        self.folder = folder
+        folder.mkdir(parents=True, exist_ok=True)
+        manifest = folder / "campaign.json"
+        digest = _digest(tasks)
+        if manifest.exists():
+            old = json.loads(manifest.read_text())
+            if old.get("digest") != digest:
+                raise ConfigError(
+                    f"checkpoint folder {folder} holds a different campaign "
+                    f"({old.get('tasks')} tasks); use a new --out folder or delete it"
+                )
+        else:
+            manifest.write_text(json.dumps({"digest": digest, "tasks": len(tasks)}))
+
+    def path(self, i: int) -> Path:
+        return self.folder / f"task_{i:06d}.csv"
+
+    def load(self, i: int) -> list[Row] | None:
+        p = self.path(i)
+        if not p.exists():
+            return None
+        with p.open(newline="") as fh:
+            return [_parse(r) for r in csv.DictReader(fh)]
+
+    def save(self, i: int, rows: list[Row]) -> None:
+        p = self.path(i)
+        tmp = p.with_suffix(".tmp")
+        with tmp.open("w", newline="") as fh:
+            if rows:
+                w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+                w.writeheader()
+                w.writerows(rows)
+        os.replace(tmp, p)
+
+
+def _parse(r: dict) -> Row:
+    out = {}
+    for k, v in r.items():
+        try:
+            f = float(v)
+            out[k] = int(f) if v.lstrip("-").isdigit() else f
+        except ValueError:
+            out[k] = v
+    return out
+
+
+def run_tasks(
+    fn: Callable[[object], list[Row]],
+    tasks: Sequence,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    checkpoint: str | Path | None = None,
+    progress: Callable[[int], None] | None = None,
+    weight: Callable[[object], int] = lambda t: 1,
+) -> list[list[Row]]:
+    """Run ``fn`` on every task; return the rows of each task in task order.
+
+    Parameters
+    ----------
+    fn
+        A module-level function (workers import it) mapping a task to its rows.
+    tasks
+        Picklable task descriptions.
+    workers
+        Local processes; default all cores; 1 runs in this process.
+    scheduler
+        Address of a Dask distributed scheduler (``tcp://127.0.0.1:8786``); overrides
+        ``workers``.
+    checkpoint
+        Folder to write finished tasks to and to resume from.
+    progress
+        Called with ``weight(task)`` as each task finishes (also for resumed ones).
+    """
+    tasks = list(tasks)
+    results: list[list[Row] | None] = [None] * len(tasks)
+    ck = _Checkpoint(Path(checkpoint), tasks) if checkpoint is not None else None
+    todo = []
+    for i, t in enumerate(tasks):
+        rows = ck.load(i) if ck else None
+        if rows is not None:
+            results[i] = rows
+            if progress:
+                progress(weight(t))
+        else:
+            todo.append(i)
+    if ck and len(todo) < len(tasks):
+        log.info("resuming: %d of %d tasks already done", len(tasks) - len(todo), len(tasks))
+
+    def done(i, rows):
+        results[i] = rows
+        if ck:
+            ck.save(i, rows)
+        if progress:
+            progress(weight(tasks[i]))
+
+    if scheduler is not None:
+        _run_dask(fn, tasks, todo, scheduler, done)
+    elif (workers or os.cpu_count() or 1) <= 1 or len(todo) <= 1:
+        for i in todo:
+            done(i, fn(tasks[i]))
+    else:
+        n = min(workers or os.cpu_count() or 1, len(todo))
+        with ProcessPoolExecutor(max_workers=n) as pool:
+            pending = {pool.submit(fn, tasks[i]): i for i in todo}
+            while pending:
+                finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for f in finished:
+                    done(pending.pop(f), f.result())
+    return [r if r is not None else [] for r in results]
+
+
+def _run_dask(fn, tasks, todo, address, done) -> None:
+    try:
+        from distributed import Client, as_completed
+    except ImportError:  # pragma: no cover - a dependency of the package
+        raise ConfigError("--scheduler needs the 'distributed' package") from None
+    try:
+        client = Client(address, timeout="10s")
+    except OSError as exc:
+        raise ConfigError(f"scheduler = {address!r}: cannot connect ({exc})") from None
+    try:
+        futures = {client.submit(fn, tasks[i], pure=False): i for i in todo}
+        for fut in as_completed(list(futures)):
+            done(futures[fut], fut.result())
+    finally:
+        client.close()
