@@ -602,7 +602,8 @@ def paper(quick, out_dir, workers, scheduler, seed, convention, progress):
     where = scheduler or f"{workers or os.cpu_count()} local worker(s)"
     rep = write_report(out_dir, results, {"scale": "quick" if quick else "full (the paper's)",
                                           "convention": convention, "seed": seed,
-                                          "seconds": secs, "workers": where})
+                                          "seconds": secs, "workers": where,
+                                          "fleet_trucks": scale.fleet_trucks})
     click.echo(f"{sum(len(r) for r in results.values())} crossings in {secs:.0f} s; "
                f"report: {rep}")
 

@@ -14,7 +14,13 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from assess.model import ArticulatedTruck, beam_preset, simulate, static_summary  # noqa: E402
-from assess.studies.campaigns import ROW_FIELDS, summarize  # noqa: E402
+from assess.studies.campaigns import (  # noqa: E402
+    ROW_FIELDS,
+    TABLE8,
+    fleet_rng,
+    fleet_sample,
+    summarize,
+)
 from assess.units import kmh_to_ms  # noqa: E402
 
 __all__ = ["PAPER_TABLES", "read_rows_csv", "write_figures", "write_report", "write_rows_csv"]
@@ -114,9 +120,20 @@ def write_report(out: str | Path, results: dict[str, list[dict]], meta: dict) ->
         "- '95 %' and '99 %' are the 95th and 99th percentiles of the crossings (the paper's "
         "'confidence interval' columns); 'DI diff' is 100 (FDAF − DAF) of each statistic.",
         "",
-        "## Section 3.1, Fig. 4: the static COP",
+        "## Inputs: Tables 1, 2 and 4",
         "",
     ]
+    truck = ArticulatedTruck()
+    loads = ", ".join(f"{p / 1e3:.1f}" for p in truck.system().static_loads)
+    L += [f"Table 1 truck as printed (ERRATA: thousands separators), static axle loads "
+          f"{loads} kN (GVW {truck.system().gross_weight / 1e3:.1f} kN).", "",
+          "| beam | L (m) | μ (kg/m) | J (m⁴) | E (Pa) | ζ | f₁ (Hz) |",
+          "|---|---|---|---|---|---|---|"]
+    for span in (15, 25, 35, 70):
+        b = beam_preset(span)
+        L.append(f"| {b.name} | {b.span:g} | {b.mass_per_length:g} | {b.inertia:g} | "
+                 f"{b.youngs_modulus:g} | {b.damping:g} | {b.first_frequency_hz:.2f} |")
+    L += ["", "## Section 3.1, Fig. 4: the static COP", ""]
     s = static_summary(ArticulatedTruck(), beam_preset(25))
     L += [f"Static envelope maximum at **{s.static_cop:.2f} m** (paper 11.45 m), "
           f"**{s.difference_pct:.2f} %** above the mid-span maximum (paper 0.96 %), with axle "
@@ -163,6 +180,19 @@ def write_report(out: str | Path, results: dict[str, list[dict]], meta: dict) ->
                      f"{s['safety_p95']:.4f} |")
         L += ["", "The paper reports a 1-5 % DI difference depending on road roughness "
               "(section 4); it gives the fleet results only as Figs. 11 and 12.", ""]
+        n = meta.get("fleet_trucks")
+        if n:
+            smp = fleet_sample(int(n), fleet_rng(int(meta.get("seed", 0))))
+            shares = smp.axle_loads / smp.gvw[:, None]
+            got = {"gvw_kN": smp.gvw / 1e3, "share_axle1": shares[:, 0],
+                   "share_axle2": shares[:, 1], "share_tridem": shares[:, 2:].sum(axis=1),
+                   "speed_ms": smp.speed}
+            L += [f"Table 8 against the {n} trucks drawn (shares after normalisation):", "",
+                  "| quantity | Table 8 mean | drawn mean | Table 8 sd | drawn sd |",
+                  "|---|---|---|---|---|"]
+            for k, (mu, sd) in TABLE8.items():
+                L.append(f"| {k} | {mu:g} | {got[k].mean():.4g} | {sd:g} | {got[k].std():.4g} |")
+            L.append("")
     L += ["## Figures", ""]
     for f in sorted((out / "figures").glob("*.png")):
         L.append(f"![{f.stem}](figures/{f.name})")

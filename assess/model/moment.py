@@ -107,31 +107,62 @@ def _moment_at(x, pos, F, bk, S_row, L, na, N):
 
 
 @numba.njit(cache=True, boundscheck=False)
-def _grid_max(xs, ST, bk, pos, F, L, work):
-    """max over the grid of M(x_g) at one instant, vectorised over sections; (value, g)."""
-    nx = xs.shape[0]
-    N = ST.shape[0]
-    for g in range(nx):
-        work[g] = 0.0
-    for j in range(N):
-        c = bk[j]
-        row = ST[j]
-        for g in range(nx):
-            work[g] -= c * row[g]
+def _mr_at(x, pos, F, L):
+    m = 0.0
     for i in range(pos.shape[0]):
         xi = pos[i]
-        if xi < 0.0 or xi > L:
-            continue
-        f = F[i] / L
-        for g in range(nx):
-            x = xs[g]
-            work[g] += f * min(x, xi) * (L - max(x, xi))
-    g_best = 0
-    best = work[0]
-    for g in range(1, nx):
-        if work[g] > best:
-            best = work[g]
-            g_best = g
+        if xi >= 0.0 and xi <= L:
+            m += F[i] * min(x, xi) * (L - max(x, xi)) / L
+    return m
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _grid_max_above(xs, ST, bk, pos, F, L, best, stride, curv):
+    """max of M(x_g) at one instant over the sections where it can exceed ``best``.
+
+    The grid is cut into cells of ``stride`` intervals. M_R is linear between axles and M_mu
+    bends at most ``curv`` = sum_j |kappa_j b_j| (j pi/L)^2 (= mu sum |b_j|), so on a cell
+    M <= max(M_R at its ends and the axles inside) + max(M_mu at its ends) + curv H^2/8;
+    only cells whose bound beats ``best`` are evaluated section by section. Returns
+    (value, g) of the largest value found above ``best``, or (best, -1).
+    """
+    nx = xs.shape[0]
+    N = ST.shape[0]
+    g_best = -1
+    ga = 0
+    mra = _mr_at(xs[0], pos, F, L)
+    mua = 0.0
+    for j in range(N):
+        mua -= bk[j] * ST[j, 0]
+    if mra + mua > best:
+        best = mra + mua
+        g_best = 0
+    while ga < nx - 1:
+        gb = min(ga + stride, nx - 1)
+        mrb = _mr_at(xs[gb], pos, F, L)
+        mub = 0.0
+        for j in range(N):
+            mub -= bk[j] * ST[j, gb]
+        h = xs[gb] - xs[ga]
+        top = max(mra, mrb)
+        for i in range(pos.shape[0]):
+            if pos[i] > xs[ga] and pos[i] < xs[gb]:
+                v = _mr_at(pos[i], pos, F, L)
+                if v > top:
+                    top = v
+        ub = top + max(mua, mub) + curv * h * h / 8.0
+        if ub > best:
+            for g in range(ga + 1, gb):
+                m = _mr_at(xs[g], pos, F, L)
+                for j in range(N):
+                    m -= bk[j] * ST[j, g]
+                if m > best:
+                    best = m
+                    g_best = g
+        if mrb + mub > best:
+            best = mrb + mub
+            g_best = gb
+        ga, mra, mua = gb, mrb, mub
     return best, g_best
 
 
@@ -148,7 +179,6 @@ def _field_maximum(xs, ST, kappa, x0, speed, dt, F, b, L, i_mid):
     bk = np.empty(N)
     F_s = np.empty(na)
     S_row = np.empty(N)
-    work = np.empty(nx)
     ub = np.empty(n_t)  # bound of max_x M(x, t_n)
     ubk = np.empty(n_t)  # bound of M at the kink instants in (t_n, t_n+1]
     mr = np.empty(n_t)
@@ -235,18 +265,25 @@ def _field_maximum(xs, ST, kappa, x0, speed, dt, F, b, L, i_mid):
         if m > mid_best:
             mid_best = m
             t_mid = t
-    # start from the most promising step, then visit every step and interval whose bound
-    # can still beat the best value found
+    # visit steps and intervals in decreasing order of their bounds, from the most promising,
+    # until no bound can beat the best value found
+    key = np.maximum(ub, ubk)
     first = int(np.argmax(ub))
-    for r in range(n_t + 1):
-        n = first if r == 0 else r - 1
+    cand = np.flatnonzero(key > 0.0)
+    order = cand[np.argsort(-key[cand])]
+    for r in range(order.shape[0] + 1):
+        n = first if r == 0 else order[r - 1]
+        if r > 0 and key[n] <= best:
+            break
         if ub[n] > best and (r == 0 or n != first):
             for i in range(na):
                 pos[i] = x0[i] + step * n
+            curv = 0.0
             for j in range(N):
                 bk[j] = kappa[j] * b[n, j]
-            m, g = _grid_max(xs, ST, bk, pos, F[n], L, work)
-            if m > best:
+                curv += abs(bk[j]) * ((j + 1) * math.pi / L) ** 2
+            m, g = _grid_max_above(xs, ST, bk, pos, F[n], L, best, 10, curv)
+            if g >= 0:
                 best = m
                 g_best = g
                 t_best = n * dt

@@ -38,6 +38,7 @@ __all__ = [
     "TABLE8",
     "FleetSample",
     "ProfileTask",
+    "fleet_rng",
     "fleet_sample",
     "fleet_tasks",
     "histogram",
@@ -219,6 +220,11 @@ def select_heaviest(sample: FleetSample, span: float, n_selected: int,
     return np.sort(np.argsort(-M, kind="stable")[:n_selected])
 
 
+def fleet_rng(seed: int) -> np.random.Generator:
+    """The generator of the fleet sample of a campaign with this root seed."""
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(STUDY_KEYS["fleet"],)))
+
+
 def fleet_tasks(beams: Sequence[Beam], classes: Iterable[str], n_trucks: int, n_selected: int,
                 n_profiles: int, seed: int = 0, convention: ProfileConvention = ISO8608,
                 approach: float | None = None, settings: Settings = DEFAULT_SETTINGS,
@@ -238,8 +244,7 @@ def fleet_tasks(beams: Sequence[Beam], classes: Iterable[str], n_trucks: int, n_
             raise ConfigError(f"{name} = {v!r}: must be a whole number >= 1")
     if n_selected > n_trucks:
         raise ConfigError(f"selected = {n_selected} must not exceed trucks = {n_trucks}")
-    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(STUDY_KEYS["fleet"],)))
-    sample = fleet_sample(int(n_trucks), rng)
+    sample = fleet_sample(int(n_trucks), fleet_rng(seed))
     offsets = base.system().axle_offsets
     cls = _classes(classes)
     tasks = []
