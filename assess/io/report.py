@@ -299,8 +299,8 @@ def write_figures(out: str | Path, results: dict[str, list[dict]]) -> list[Path]
                         label="FDAF")
                 ax.hist([r["daf"] for r in g], bins=bins, histtype="step", color="k", ls=":",
                         label="DAF")
+                ax.legend()
             ax.set_title(f"class {c}")
-            ax.legend()
         fig.suptitle("Fig. 10: histograms of DAF (dotted) and FDAF (solid), 25 m")
         made.append(_save(fig, fig_dir / "fig10_daf_fdaf_histograms.png"))
     fl = results.get("fleet", [])

@@ -20,6 +20,7 @@ from assess.model.interaction import (
     CoupledSystem,
     IntegrationResult,
     coupled_system_for,
+    first_live_step,
     integrate_fast,
     integrate_reference,
 )
@@ -230,6 +231,11 @@ def _static_reference(system: CoupledSystem, spacing: float) -> tuple[float, flo
     return system._cache[key]
 
 
+def entry_step(speed: float, approach: float, settings: Settings = DEFAULT_SETTINGS) -> int:
+    """The step of a crossing at which the first axle is on the span (its theta-instant)."""
+    return first_live_step(-approach, speed, settings.dt, settings.theta)
+
+
 def simulate(
     vehicle,
     beam: Beam,
@@ -238,6 +244,7 @@ def simulate(
     approach: float | None = None,
     settings: Settings = DEFAULT_SETTINGS,
     method: str = "fast",
+    beam_state: tuple | None = None,
 ) -> Crossing:
     """Simulate one crossing.
 
@@ -256,6 +263,11 @@ def simulate(
     settings : Settings
     method : {'fast', 'reference'}
         The compiled kernel or the plain numpy reference implementation.
+    beam_state : (q, q'), optional
+        Modal displacements (m) and velocities (m/s) of the beam, each of shape (modes,), at
+        :func:`entry_step` - the first step at which an axle is on the span - as left by the
+        previous vehicle's free vibration (``assess.model.interaction.free_beam_rows``
+        propagates it between vehicles). At rest by default.
 
     Returns
     -------
@@ -287,5 +299,11 @@ def simulate(
         r_n = road.elevation_along(x0, speed, dt, n_steps + 1)
         r_th = road.elevation_along(x0, speed, dt, n_steps, theta * dt)
     integrate = integrate_fast if method == "fast" else integrate_reference
-    res = integrate(sys, float(-approach), speed, dt, n_steps, r_n, r_th, theta)
+    if beam_state is not None:
+        q0, qd0 = (np.asarray(a, dtype=float) for a in beam_state)
+        if q0.shape != (settings.modes,) or qd0.shape != (settings.modes,):
+            raise ConfigError(f"beam state: q and q' must have shape ({settings.modes},), got "
+                              f"{q0.shape} and {qd0.shape}")
+        beam_state = (q0, qd0)
+    res = integrate(sys, float(-approach), speed, dt, n_steps, r_n, r_th, theta, beam_state)
     return Crossing(sys, speed, approach, settings, road, res)

@@ -187,6 +187,7 @@ def integrate_reference(
     r_n: np.ndarray,
     r_theta: np.ndarray,
     theta: float = 1.4,
+    beam0: tuple | None = None,
 ) -> IntegrationResult:
     """Integrate the crossing with full matrices (numpy). See the module docstring.
 
@@ -200,6 +201,10 @@ def integrate_reference(
         Road elevation under each axle at t_n, m.
     r_theta : ndarray, shape (n_steps, n_axles)
         Road elevation under each axle at t_n + theta dt, m.
+    beam0 : (q, q'), optional
+        Modal displacements and velocities of the beam at the first step at which an axle is
+        on the span (the free vibration left by earlier traffic); the beam is at rest by
+        default. Rows before that step hold the beam at rest.
     """
     v, L, N = sys.vehicle, sys.beam.span, sys.modes
     M, C = _mass_damping(sys)
@@ -219,10 +224,15 @@ def integrate_reference(
     Z[0] = initial_state(sys, r_n[0])
     K = _stiffness(sys, phi, contact)
     Zdd[0] = np.linalg.solve(M, _load(sys, phi, r_n[0], contact) - K @ Z[0])
+    entry = first_live_step(x_front0, speed, dt, theta) if beam0 is not None else -1
+    if entry == 0:
+        _set_beam(sys, Z, Zd, Zdd, 0, beam0)
     Ft[0] = np.maximum(_tyre_forces(sys, Z[0], phi, r_n[0]), 0.0)
     uplift = 0
     iterations = 0
     for n in range(n_steps):
+        if n == entry and n > 0:
+            _set_beam(sys, Z, Zd, Zdd, n, beam0)
         d, vel, a = Z[n], Zd[n], Zdd[n]
         x_th = x_front0 + speed * (n * dt + tau) - offs
         phi_th = _shapes(x_th, L, N)
@@ -492,37 +502,23 @@ def _kernel(Cv, Kv, Sv_inv, cb, kb, sb_inv, dof, kt, P, offs, L, x_front0, speed
     return uplift, iterations
 
 
-def approach_transition(sys: CoupledSystem, dt: float, theta: float):
-    """One Wilson-theta step of the vehicle alone on a rigid road, every tyre in contact, as
-    the linear map s_{n+1} = A s_n + B r_theta,n with s = (u, u', u'') (Appendix B);
-    returns (A, B, A^T, B^T).
-
-    On the approach the beam is at rest and, while no wheel lifts, the vehicle is a linear
-    time-invariant system: the step is this fixed matrix, cheaper than the general step.
+def wilson_step_matrices(M, C, K, E, dt: float, theta: float):
+    """One Wilson-theta step (Appendix B) of M u'' + C u' + K u = E w as the linear map
+    s_{n+1} = A s_n + B w_{theta,n} with s = (u, u', u''), the load taken at t_n + theta dt.
     """
-    key = ("approach", dt, theta)
-    cache = sys._cache
-    if key in cache:
-        return cache[key]
-    v, tau = sys.vehicle, theta * dt
-    nv = v.n_dof
-    Kt = v.stiffness.copy()
-    Er = np.zeros((nv, v.n_axles))  # load per unit road elevation: -k_t on the axle's dof
-    for i, dof in enumerate(v.axle_dof):
-        if dof >= 0:
-            Kt[dof, dof] += v.tyre_stiffness[i]
-            Er[dof, i] = -v.tyre_stiffness[i]
-    Si = np.linalg.inv(v.mass + 0.5 * tau * v.damping + tau**2 / 6.0 * Kt)
+    nv = M.shape[0]
+    tau = theta * dt
+    Si = np.linalg.inv(M + 0.5 * tau * C + tau**2 / 6.0 * K)
     I = np.eye(nv)
-    # a_theta = Ad d + Av v + Aa a + Ar r   (B1 with B2-B3 substituted)
-    Ad = -Si @ Kt
-    Av = -Si @ v.damping - tau * Si @ Kt
-    Aa = -0.5 * tau * Si @ v.damping - tau**2 / 3.0 * Si @ Kt
-    Ar = Si @ Er
+    # a_theta = Ad d + Av v + Aa a + Ar w   (B1 with B2-B3 substituted)
+    Ad = -Si @ K
+    Av = -Si @ C - tau * Si @ K
+    Aa = -0.5 * tau * Si @ C - tau**2 / 3.0 * Si @ K
+    Ar = Si @ E
     # a1 = (1 - 1/theta) a + a_theta / theta                                     (B4)
     a_d, a_v, a_a, a_r = Ad / theta, Av / theta, (1 - 1 / theta) * I + Aa / theta, Ar / theta
     A = np.zeros((3 * nv, 3 * nv))
-    Bm = np.zeros((3 * nv, v.n_axles))
+    Bm = np.zeros((3 * nv, E.shape[1]))
     # d1 = d + dt v + dt^2/3 a + dt^2/6 a1 (B5); v1 = v + dt/2 (a + a1) (B6)
     A[:nv, :nv] = I + dt**2 / 6 * a_d
     A[:nv, nv:2 * nv] = dt * I + dt**2 / 6 * a_v
@@ -536,8 +532,64 @@ def approach_transition(sys: CoupledSystem, dt: float, theta: float):
     A[2 * nv:, nv:2 * nv] = a_v
     A[2 * nv:, 2 * nv:] = a_a
     Bm[2 * nv:] = a_r
+    return A, Bm
+
+
+def approach_transition(sys: CoupledSystem, dt: float, theta: float):
+    """One Wilson-theta step of the vehicle alone on a rigid road, every tyre in contact, as
+    the linear map s_{n+1} = A s_n + B r_theta,n with s = (u, u', u'') (Appendix B);
+    returns (A, B, A^T, B^T).
+
+    On the approach the beam is unloaded and, while no wheel lifts, the vehicle is a linear
+    time-invariant system: the step is this fixed matrix, cheaper than the general step.
+    """
+    key = ("approach", dt, theta)
+    cache = sys._cache
+    if key in cache:
+        return cache[key]
+    v = sys.vehicle
+    Kt = v.stiffness.copy()
+    Er = np.zeros((v.n_dof, v.n_axles))  # load per unit road elevation: -k_t on the axle dof
+    for i, dof in enumerate(v.axle_dof):
+        if dof >= 0:
+            Kt[dof, dof] += v.tyre_stiffness[i]
+            Er[dof, i] = -v.tyre_stiffness[i]
+    A, Bm = wilson_step_matrices(v.mass, v.damping, Kt, Er, dt, theta)
     cache[key] = (A, Bm, np.ascontiguousarray(A.T), np.ascontiguousarray(Bm.T))
     return cache[key]
+
+
+def _set_beam(sys: CoupledSystem, Z, Zd, Zdd, row: int, beam0) -> None:
+    """Put the beam's free-vibration state (q, q') into ``row`` (and 0 in the rows before)."""
+    nv = sys.vehicle.n_dof
+    q, qd = (np.asarray(a, dtype=float) for a in beam0)
+    Z[:row, nv:] = Zd[:row, nv:] = Zdd[:row, nv:] = 0.0
+    Z[row, nv:], Zd[row, nv:] = q, qd
+    Zdd[row, nv:] = -(sys.c_b * qd + sys.k_b * q) / sys.modal_mass
+
+
+def free_beam_rows(sys: CoupledSystem, dt: float, theta: float, q0, qd0, n_rows: int):
+    """The unloaded beam's free vibration from (q0, q0') by the same Wilson-theta step:
+    (q, q', q'') at n_rows steps t_0..t_{n_rows-1}, each of shape (n_rows, N).
+
+    Each mode is a 3x3 step matrix (the modes are uncoupled without load)."""
+    N = sys.modes
+    out = np.zeros((3, n_rows, N))
+    mb = np.array([[sys.modal_mass]])
+    for j in range(N):
+        A, _ = wilson_step_matrices(mb, np.array([[sys.c_b[j]]]), np.array([[sys.k_b[j]]]),
+                                    np.zeros((1, 1)), dt, theta)
+        st = np.array([q0[j], qd0[j], -(sys.c_b[j] * qd0[j] + sys.k_b[j] * q0[j]) / sys.modal_mass])
+        _free_mode(A, st, out[:, :, j])
+    return out[0], out[1], out[2]
+
+
+@numba.njit(cache=True)
+def _free_mode(A, s, out):
+    cur = s.copy()
+    for k in range(out.shape[1]):
+        out[0, k], out[1, k], out[2, k] = cur[0], cur[1], cur[2]
+        cur = A @ cur
 
 
 @numba.njit(cache=True, boundscheck=False, fastmath=True)
@@ -664,6 +716,7 @@ def integrate_fast(
     r_n: np.ndarray,
     r_theta: np.ndarray,
     theta: float = 1.4,
+    beam0: tuple | None = None,
 ) -> IntegrationResult:
     """Integrate the crossing with the compiled Woodbury kernel; same arguments and result as
     :func:`integrate_reference`."""
@@ -678,6 +731,18 @@ def integrate_fast(
     Zdd = np.empty((n_t, sys.n))
     Ft = np.empty((n_t, v.n_axles))
     step0 = approach(sys, x_front0, speed, dt, n_steps, r_n, r_theta, theta, Z, Zd, Zdd, Ft)
+    up0 = it0 = 0
+    if beam0 is not None:
+        if step0 == 0:  # the recurrence was not used: step to the entry in the kernel
+            step0 = min(first_live_step(x_front0, speed, dt, theta), n_steps)
+            if step0 > 0:
+                up0, it0 = _kernel(
+                    v.damping, v.stiffness, Sv_inv, sys.c_b, sys.k_b, sb_inv, v.axle_dof,
+                    v.tyre_stiffness, v.static_loads, v.axle_offsets, sys.beam.span,
+                    float(x_front0), float(speed), float(dt), 0, int(step0),
+                    np.ascontiguousarray(r_n), np.ascontiguousarray(r_theta), float(theta),
+                    Z, Zd, Zdd, Ft)
+        _set_beam(sys, Z, Zd, Zdd, step0, beam0)
     uplift, iterations = _kernel(
         v.damping, v.stiffness, Sv_inv, sys.c_b, sys.k_b, sb_inv,
         v.axle_dof, v.tyre_stiffness, v.static_loads, v.axle_offsets, sys.beam.span,
@@ -685,4 +750,4 @@ def integrate_fast(
         np.ascontiguousarray(r_n, dtype=float), np.ascontiguousarray(r_theta, dtype=float),
         float(theta), Z, Zd, Zdd, Ft,
     )
-    return IntegrationResult(Z, Zd, Zdd, Ft, int(uplift), int(iterations))
+    return IntegrationResult(Z, Zd, Zdd, Ft, int(uplift + up0), int(iterations + it0))

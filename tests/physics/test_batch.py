@@ -68,3 +68,22 @@ def test_approach_recurrence_is_the_general_step(beam25):
             scale = np.abs(ref.z[: step0 + 1]).max()
             assert np.abs(Z[: step0 + 1] - ref.z[: step0 + 1]).max() <= 1e-9 * scale
             assert np.abs(Ft[: step0 + 1] - ref.tyre_forces[: step0 + 1]).max() <= 1e-6
+
+
+@pytest.mark.parametrize("cls, approach", [(None, 0.0), ("B", 20.0), ("H", 20.0)])
+def test_crossing_onto_a_vibrating_beam_equals_reference(beam25, cls, approach):
+    """Traffic leaves the beam vibrating: a crossing can start from a given modal state at
+    its entry step, in both implementations (H lifts wheels on the approach: the general
+    step runs from t = 0 there)."""
+    q = np.zeros(8)
+    qd = np.zeros(8)
+    q[0], q[1], qd[0] = 1e-3, -2e-4, 0.01
+    road = None if cls is None else iso8608_profile(cls, -35, 40, np.random.default_rng(1))
+    s = Settings(modes=8, dt=1e-3)
+    f = simulate(ArticulatedTruck(), beam25, 20.0, road, approach, s, beam_state=(q, qd))
+    r = simulate(ArticulatedTruck(), beam25, 20.0, road, approach, s, method="reference",
+                 beam_state=(q, qd))
+    assert np.abs(f.result.z - r.result.z).max() <= 1e-9 * np.abs(r.result.z).max()
+    assert f.result.uplift_steps == r.result.uplift_steps
+    rest = simulate(ArticulatedTruck(), beam25, 20.0, road, approach, s)
+    assert f.metrics().fdaf != pytest.approx(rest.metrics().fdaf, abs=1e-4)

@@ -1,0 +1,66 @@
+"""Zenoh sessions for Spanwise: loopback peers by default, never multicast scouting.
+
+The embedded default is a peer on 127.0.0.1 with multicast and gossip scouting off (Zenoh's
+own default would scout the network). A configuration file (JSON5, Zenoh's format) points a
+process at routers elsewhere; scouting stays off in every configuration this module opens,
+since endpoints are always explicit here.
+"""
+
+from __future__ import annotations
+
+import json
+import socket
+from pathlib import Path
+
+import zenoh
+
+from assess.errors import ConfigError
+
+__all__ = ["DEFAULT_PORT", "free_port", "key", "make_config", "open_session"]
+
+DEFAULT_PORT = 7447
+
+
+def key(bridge: str, stream: str) -> str:
+    """The key expression of one stream of one bridge: spanwise/<bridge>/<stream>."""
+    if not bridge or any(c in bridge for c in "/*$?#"):
+        raise ConfigError(f"bridge = {bridge!r}: a name without / * $ ? #")
+    return f"spanwise/{bridge}/{stream}"
+
+
+def free_port() -> int:
+    """A TCP port free on 127.0.0.1 right now (for tests and examples)."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def make_config(listen=(), connect=(), mode: str = "peer", config_file: str | None = None,
+                lease_ms: int | None = 2000) -> zenoh.Config:
+    """A Zenoh configuration with explicit endpoints and scouting off."""
+    if config_file is not None:
+        p = Path(config_file)
+        if not p.exists():
+            raise ConfigError(f"zenoh config {p}: not found")
+        try:
+            cfg = zenoh.Config.from_file(str(p))
+        except Exception as exc:  # zenoh raises its own ZError
+            raise ConfigError(f"zenoh config {p}: {exc}") from None
+    else:
+        cfg = zenoh.Config.from_json5(json.dumps({
+            "mode": mode,
+            "listen": {"endpoints": list(listen)},
+            "connect": {"endpoints": list(connect)},
+        }))
+    cfg.insert_json5("scouting/multicast/enabled", "false")
+    cfg.insert_json5("scouting/gossip/enabled", "false")
+    if lease_ms is not None and config_file is None:
+        cfg.insert_json5("transport/link/tx/lease", str(int(lease_ms)))
+    return cfg
+
+
+def open_session(cfg: zenoh.Config) -> zenoh.Session:
+    try:
+        return zenoh.open(cfg)
+    except Exception as exc:
+        raise ConfigError(f"zenoh: cannot open a session ({exc})") from None

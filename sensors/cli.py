@@ -1,0 +1,205 @@
+"""``spanwise sensors``: run a simulated bridge, record it, watch its streams."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import click
+import numpy as np
+
+from assess.cli import _beam, bridge_options
+from assess.errors import ConfigError
+from assess.io.zenoh_session import DEFAULT_PORT
+from assess.model.road import ISO_CLASSES
+
+__all__ = ["sensors"]
+
+
+def sim_options(f):
+    opts = [
+        click.option("--name", "bridge_name", default="bridge1", show_default=True,
+                     help="Bridge name: the key tree is spanwise/<name>/..."),
+        click.option("--gauges", default="7", show_default=True,
+                     help="Number of gauges evenly over the second third of the span, or "
+                          "their positions in m as a comma list."),
+        click.option("--rate", type=float, default=1000.0, show_default=True,
+                     help="Sample rate, Hz."),
+        click.option("--road", type=click.Choice(["smooth", *ISO_CLASSES], case_sensitive=False),
+                     default="A", show_default=True, help="The bridge's road."),
+        click.option("--traffic", type=click.Choice(["fixed", "fleet"]), default="fleet",
+                     show_default=True, help="The Table 1 truck, or trucks from Table 8."),
+        click.option("--crossings", type=int, default=10, show_default=True,
+                     help="Number of trucks."),
+        click.option("--speed", type=float, default=90.0, show_default=True,
+                     help="Speed of the fixed truck, km/h."),
+        click.option("--noise", type=float, default=1.0, show_default=True,
+                     help="White noise, microstrain RMS."),
+        click.option("--gap", type=float, default=2.0, show_default=True,
+                     help="Mean time between trucks (beyond 1 s), s."),
+        click.option("--seed", type=int, default=0, show_default=True, help="Seed."),
+        click.option("--frame-samples", type=int, default=50, show_default=True,
+                     help="Samples per strain frame."),
+    ]
+    for o in reversed(opts):
+        f = o(f)
+    return f
+
+
+def _simulation(span, mass_per_length, youngs_modulus, inertia, damping, bridge_file,
+                bridge_name, gauges, rate, road, traffic, crossings, speed, noise, gap, seed,
+                frame_samples):
+    from sensors.daq import MeasurementModel
+    from sensors.gauges import GaugeArray, default_layout, neutral_axis_depth
+    from sensors.simulator import BridgeSimulation, TrafficSpec
+
+    beam = _beam(span, mass_per_length, youngs_modulus, inertia, damping, bridge_file)
+    try:
+        if "," in gauges or "." in gauges:
+            g = GaugeArray(tuple(float(x) for x in gauges.split(",")), neutral_axis_depth(beam),
+                           rate)
+        else:
+            g = default_layout(beam, int(gauges), rate)
+    except ValueError as exc:
+        if isinstance(exc, ConfigError):
+            raise
+        raise ConfigError(f"gauges = {gauges!r}: a count or a comma list of positions, m") \
+            from None
+    spec = TrafficSpec(traffic, crossings, speed, gap, 1.0, road.upper() if road.lower() !=
+                       "smooth" else "smooth")
+    sim = BridgeSimulation(bridge_name, beam, g, spec, MeasurementModel(noise_ue=noise),
+                           seed=seed, frame_samples=frame_samples)
+    return sim, beam, g
+
+
+@click.group()
+def sensors():
+    """Virtual instrumentation: a simulated, instrumented bridge and its streams."""
+
+
+@sensors.command("simulate")
+@bridge_options
+@sim_options
+@click.option("--out", "out_file", type=click.Path(dir_okay=False), required=True,
+              help="MCAP file to write.")
+def simulate_cmd(out_file, **kw):
+    """Write a simulated bridge's streams to an MCAP file, as fast as the machine allows."""
+    from sensors.service import meta_message, record, stream_items
+
+    t = time.perf_counter()
+    sim, beam, g = _simulation(**kw)
+    counts = record(stream_items(sim), sim.bridge, meta_message(sim.bridge, beam, g,
+                                                                "simulation"), out_file)
+    click.echo(f"{out_file}: {counts['strain']} strain frames, {counts['axles']} axle events, "
+               f"{counts['truth']} crossings in {time.perf_counter() - t:.1f} s")
+
+
+@sensors.command("run")
+@bridge_options
+@sim_options
+@click.option("--speedup", type=float, default=1.0, show_default=True,
+              help="Publish K times faster than real time.")
+@click.option("--as-fast-as-possible", "afap", is_flag=True,
+              help="Publish without pacing.")
+@click.option("--listen", default=f"tcp/127.0.0.1:{DEFAULT_PORT}", show_default=True,
+              help="Zenoh endpoint to listen on (loopback by default).")
+@click.option("--zenoh-config", type=click.Path(dir_okay=False), default=None,
+              help="Zenoh JSON5 configuration (routers elsewhere, TLS, access control).")
+@click.option("--wait-subscriber", type=float, default=0.0, show_default=True,
+              help="Wait up to this many s for a strain subscriber before starting.")
+def run_cmd(speedup, afap, listen, zenoh_config, wait_subscriber, **kw):
+    """Publish a simulated bridge's streams over Zenoh (peer on loopback by default)."""
+    from assess.io.zenoh_session import make_config
+    from sensors.service import meta_message, publish, stream_items
+
+    if not afap and not speedup > 0:
+        raise ConfigError(f"speedup = {speedup:g}: must be > 0")
+    sim, beam, g = _simulation(**kw)
+    cfg = make_config(listen=[listen] if not zenoh_config else (), config_file=zenoh_config)
+    t = time.perf_counter()
+    counts = publish(stream_items(sim), sim.bridge, meta_message(sim.bridge, beam, g,
+                                                                 "simulation"),
+                     cfg, None if afap else speedup, wait_subscriber)
+    click.echo(f"published {counts['strain']} strain frames, {counts['axles']} axle events, "
+               f"{counts['truth']} crossings in {time.perf_counter() - t:.1f} s "
+               f"({counts['late']} late)")
+
+
+@sensors.command("tail")
+@click.option("--name", "bridge_name", default="bridge1", show_default=True,
+              help="Bridge name.")
+@click.option("--connect", default=f"tcp/127.0.0.1:{DEFAULT_PORT}", show_default=True,
+              help="Zenoh endpoint to connect to.")
+@click.option("--zenoh-config", type=click.Path(dir_okay=False), default=None,
+              help="Zenoh JSON5 configuration.")
+@click.option("--count", type=int, default=0, help="Stop after this many messages (0: no).")
+@click.option("--seconds", type=float, default=0.0, help="Stop after this many s (0: no).")
+@click.option("--json", "as_json", is_flag=True, help="One JSON object per message.")
+def tail_cmd(bridge_name, connect, zenoh_config, count, seconds, as_json):
+    """Print a bridge's frames and events as they arrive (and its meta first)."""
+    import queue
+
+    from assess.io.zenoh_session import key, make_config, open_session
+    from assess.wire import FrameCounters, WireError, decode, decode_strain
+
+    cfg = make_config(connect=[connect] if not zenoh_config else (), config_file=zenoh_config)
+    q: queue.Queue = queue.Queue(maxsize=10000)
+    counters = FrameCounters()
+    out = click.echo
+
+    def show(d):
+        out(json.dumps(d) if as_json else "  ".join(f"{k}={v}" for k, v in d.items()))
+
+    with open_session(cfg) as s:
+        sub = s.declare_subscriber(key(bridge_name, "**"),
+                                   lambda smp: q.put((str(smp.key_expr),
+                                                      smp.payload.to_bytes())))
+        alive = s.liveliness().declare_subscriber(
+            key(bridge_name, "alive/**"),
+            lambda smp: q.put(("liveliness", f"{smp.kind} {smp.key_expr}".encode())),
+            history=True)
+        for r in s.get(key(bridge_name, "meta"), timeout=2.0):
+            if r.ok:
+                m = decode("BridgeMeta", r.ok.payload.to_bytes())
+                show({"stream": "meta", "bridge": m.bridge, "span_m": m.span_m,
+                      "gauges": len(m.gauge_x_m), "rate_hz": m.sample_rate_hz})
+        t_end = time.monotonic() + seconds if seconds else float("inf")
+        n = 0
+        while time.monotonic() < t_end and (not count or n < count):
+            try:
+                k, data = q.get(timeout=0.2)
+            except queue.Empty:
+                continue
+            stream = k.rsplit("/", 1)[-1]
+            try:
+                if k == "liveliness":
+                    show({"stream": "liveliness", "event": data.decode()})
+                    continue
+                if stream == "strain":
+                    b = decode_strain(data)
+                    show({"stream": "strain", "seq": b.seq, "t0_ns": b.t0_ns,
+                          "samples": b.strain.shape[0], "gauges": b.strain.shape[1],
+                          "max_ue": round(float(np.nanmax(np.abs(b.strain))) * 1e6, 3)
+                          if np.isfinite(b.strain).any() else None})
+                elif stream == "axles":
+                    m = decode("AxleEvent", data)
+                    show({"stream": "axles", "t_ns": m.t_ns, "detector": m.detector})
+                elif stream == "truth":
+                    m = decode("Truth", data)
+                    show({"stream": "truth", "crossing": m.crossing, "daf": round(m.daf, 4),
+                          "fdaf": round(m.fdaf, 4), "cop_m": m.cop_m,
+                          "speed_kmh": round(m.speed_ms * 3.6, 1)})
+                elif stream == "status":
+                    m = decode("Status", data)
+                    show({"stream": "status", "state": m.state,
+                          **dict(zip(m.counter_names, m.counter_values, strict=False))})
+                else:
+                    continue
+                counters["ok"] += 1
+            except WireError as exc:
+                counters.reject(exc)
+                show({"stream": stream, "rejected": exc.kind, "reason": str(exc)})
+            n += 1
+        sub.undeclare()
+        alive.undeclare()
+    click.echo(f"received {counters['ok']} messages, rejected {counters.rejected}", err=True)
