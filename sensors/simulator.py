@@ -87,6 +87,7 @@ class _Cursor:
     step: int = 0
     q: np.ndarray | None = None
     qd: np.ndarray | None = None
+    qdd: np.ndarray | None = None
     moments: list = field(default_factory=list)
 
 
@@ -139,8 +140,8 @@ class BridgeSimulation:
         dt, th = self.settings.dt, self.settings.theta
         if cur.q is None:  # nothing has crossed yet: the beam is at rest
             return np.zeros((n, self.gauges.n))
-        q, qd, qdd = free_beam_rows(self._sys, dt, th, cur.q, cur.qd, n + 1)
-        cur.q, cur.qd = q[-1], qd[-1]
+        q, qd, qdd = free_beam_rows(self._sys, dt, th, cur.q, cur.qd, n + 1, cur.qdd)
+        cur.q, cur.qd, cur.qdd = q[-1], qd[-1], qdd[-1]
         ml = qdd[:-1]
         if self.settings.damping_moment:
             ml = ml + 2 * self.beam.damping * self._sys.omega * qd[:-1]
@@ -172,6 +173,7 @@ class BridgeSimulation:
             yield from self._emit(entry, M[:-1])
             cur.step = end
             cur.q, cur.qd = c.modal_displacement[-1].copy(), c.modal_velocity[-1].copy()
+            cur.qdd = c.modal_acceleration[-1].copy()
             m = c.metrics()
             v = c.system.vehicle
             yield "truth", {

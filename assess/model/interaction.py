@@ -568,18 +568,22 @@ def _set_beam(sys: CoupledSystem, Z, Zd, Zdd, row: int, beam0) -> None:
     Zdd[row, nv:] = -(sys.c_b * qd + sys.k_b * q) / sys.modal_mass
 
 
-def free_beam_rows(sys: CoupledSystem, dt: float, theta: float, q0, qd0, n_rows: int):
+def free_beam_rows(sys: CoupledSystem, dt: float, theta: float, q0, qd0, n_rows: int,
+                   qdd0=None):
     """The unloaded beam's free vibration from (q0, q0') by the same Wilson-theta step:
     (q, q', q'') at n_rows steps t_0..t_{n_rows-1}, each of shape (n_rows, N).
 
-    Each mode is a 3x3 step matrix (the modes are uncoupled without load)."""
+    ``qdd0`` (default: from the equation of motion) continues a Wilson-theta history with its
+    own acceleration. Each mode is a 3x3 step matrix (the modes are uncoupled without load)."""
     N = sys.modes
     out = np.zeros((3, n_rows, N))
     mb = np.array([[sys.modal_mass]])
     for j in range(N):
         A, _ = wilson_step_matrices(mb, np.array([[sys.c_b[j]]]), np.array([[sys.k_b[j]]]),
                                     np.zeros((1, 1)), dt, theta)
-        st = np.array([q0[j], qd0[j], -(sys.c_b[j] * qd0[j] + sys.k_b[j] * q0[j]) / sys.modal_mass])
+        a0 = (-(sys.c_b[j] * qd0[j] + sys.k_b[j] * q0[j]) / sys.modal_mass if qdd0 is None
+              else qdd0[j])
+        st = np.array([q0[j], qd0[j], a0])
         _free_mode(A, st, out[:, :, j])
     return out[0], out[1], out[2]
 

@@ -1,0 +1,57 @@
+"""MCAP recordings: self-describing, complete, readable after a crash up to the last flush."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
+
+from assess.io.recording import Recorder, read_messages
+from assess.wire import StrainBlock, decode, decode_strain, encode_strain
+
+EXE = str(Path(sys.executable).parent / "spanwise")
+
+
+def test_sensors_simulate_writes_every_stream(tmp_path):
+    out = tmp_path / "run.mcap"
+    p = subprocess.run([EXE, "sensors", "simulate", "--crossings", "2", "--gauges", "4",
+                        "--road", "B", "--out", str(out)], capture_output=True, text=True,
+                       timeout=300)
+    assert p.returncode == 0, p.stderr
+    msgs = list(read_messages(out))
+    topics = {t for t, *_ in msgs}
+    assert topics == {f"spanwise/bridge1/{s}" for s in ("meta", "strain", "axles", "truth")}
+    frames = [decode_strain(d) for t, _, _, d in msgs if t.endswith("strain")]
+    assert [f.seq for f in frames] == list(range(1, len(frames) + 1))
+    assert all(f.strain.shape[1] == 4 for f in frames)
+    truths = [decode("Truth", d) for t, _, _, d in msgs if t.endswith("truth")]
+    assert len(truths) == 2 and all(tr.fdaf >= tr.daf for tr in truths)
+    assert sum(t.endswith("axles") for t, *_ in msgs) == 2 * 2 * 5  # 2 trucks, 2 detectors
+    # a standard MCAP reader decodes it from the schemas stored in the file alone
+    with out.open("rb") as fh:
+        r = make_reader(fh, decoder_factories=[DecoderFactory()])
+        first = next(r.iter_decoded_messages(topics=["spanwise/bridge1/meta"]))
+        assert first.decoded_message.span_m == 25.0
+        assert first.schema.name == "spanwise.v1.BridgeMeta"
+
+
+def test_truncated_recording_keeps_everything_flushed(tmp_path):
+    path = tmp_path / "cut.mcap"
+    rec = Recorder(path, flush_s=1e9)  # flush by hand only
+    block = StrainBlock("b", 0, 0, 1000.0, np.ones((50, 4), np.float32))
+    for k in range(30):
+        rec.write("spanwise/b/strain", "StrainFrame", encode_strain(block), k * 50_000_000)
+    rec.flush()
+    size = path.stat().st_size
+    for k in range(30, 40):
+        rec.write("spanwise/b/strain", "StrainFrame", encode_strain(block), k * 50_000_000)
+    rec._fh.flush()
+    data = path.read_bytes()
+    cut = tmp_path / "killed.mcap"
+    cut.write_bytes(data[: size + (len(data) - size) // 2])  # die mid-chunk, no footer
+    got = list(read_messages(cut))
+    assert len(got) >= 30
+    rec.close()
+    assert len(list(read_messages(path))) == 40
