@@ -608,6 +608,28 @@ def paper(quick, out_dir, workers, scheduler, seed, convention, progress):
                f"report: {rep}")
 
 
+@cli.command()
+@click.option("--zenoh-config", type=click.Path(dir_okay=False), required=True,
+              help="Zenoh JSON5 configuration of the router (examples/deploy/router.json5).")
+@click.option("--seconds", type=float, default=0.0, help="Stop after this many s (0: never).")
+def router(zenoh_config, seconds):
+    """Run a Zenoh router for a bridge's deployment (TLS, authentication, access control)."""
+    import signal
+    import time
+
+    from assess.io.zenoh_session import make_config, run_router
+
+    stop = {"now": False}
+    signal.signal(signal.SIGTERM, lambda *_: stop.update(now=True))
+    t_end = time.monotonic() + seconds if seconds else float("inf")
+    click.echo(f"router running with {zenoh_config}", err=True)
+    try:
+        run_router(make_config(config_file=zenoh_config),
+                   lambda: stop["now"] or time.monotonic() > t_end)
+    except KeyboardInterrupt:
+        pass
+
+
 def _discover(group: click.Group) -> None:
     """Add the commands other packages contribute through the ``spanwise.commands`` group."""
     for ep in entry_points(group="spanwise.commands"):

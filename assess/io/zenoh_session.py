@@ -16,7 +16,8 @@ import zenoh
 
 from assess.errors import ConfigError
 
-__all__ = ["DEFAULT_PORT", "free_port", "key", "make_config", "open_session"]
+__all__ = ["DEFAULT_PORT", "fill_template", "free_port", "key", "make_config", "open_session",
+           "run_router"]
 
 DEFAULT_PORT = 7447
 
@@ -64,3 +65,25 @@ def open_session(cfg: zenoh.Config) -> zenoh.Session:
         return zenoh.open(cfg)
     except Exception as exc:
         raise ConfigError(f"zenoh: cannot open a session ({exc})") from None
+
+
+def fill_template(template: str | Path, out: str | Path, **values) -> Path:
+    """Write a copy of a configuration template with its @NAME@ placeholders filled."""
+    text = Path(template).read_text()
+    for k, v in values.items():
+        text = text.replace(f"@{k}@", str(v))
+    if "@" in "".join(line.split("//")[0] for line in text.splitlines()):
+        missing = sorted({w.split("@")[1] for w in text.split() if w.count("@") >= 2})
+        raise ConfigError(f"zenoh template {template}: unfilled placeholder(s) {missing}")
+    p = Path(out)
+    p.write_text(text)
+    return p
+
+
+def run_router(cfg: zenoh.Config, stop) -> None:
+    """Run a Zenoh router session until ``stop()`` returns True (polled every 0.1 s)."""
+    import time
+
+    with open_session(cfg):
+        while not stop():
+            time.sleep(0.1)
