@@ -35,18 +35,21 @@ def neutral_axis_depth(beam: Beam) -> float:
 @dataclass(frozen=True)
 class GaugeArray:
     """Gauges at ``positions`` (m from the left support), ``depth`` m below the neutral axis,
-    sampled at ``sample_rate`` Hz."""
+    sampled at ``sample_rate`` Hz. They report strain as a plain ratio; ``gauge_factor`` is the
+    foil gauges' (bridge voltage per strain, for a logger that records volts)."""
 
     positions: tuple[float, ...]
     depth: float
     sample_rate: float = 1000.0
     names: tuple[str, ...] = ()
+    gauge_factor: float = 2.0
 
     def __post_init__(self) -> None:
         if len(self.positions) == 0:
             raise ConfigError("gauges: at least one gauge position is needed")
         check_positive("gauge depth", self.depth, "m")
         check_positive("sample rate", self.sample_rate, "Hz")
+        check_positive("gauge factor", self.gauge_factor, "")
         names = self.names or tuple(f"g{k + 1:02d}" for k in range(len(self.positions)))
         if len(names) != len(self.positions):
             raise ConfigError(f"gauges: {len(names)} names for {len(self.positions)} positions")

@@ -45,7 +45,7 @@ def meta_message(bridge: str, beam: Beam, gauges: GaugeArray, source: str) -> by
                   gauge_x_m=list(gauges.positions), gauge_z_m=[gauges.depth] * gauges.n,
                   sample_rate_hz=gauges.sample_rate, strain_unit="strain",
                   detector_x_m=[0.0, beam.span], detector_names=["entry", "exit"],
-                  source=source)
+                  source=source, gauge_factor=gauges.gauge_factor)
 
 
 def stream_items(sim: BridgeSimulation) -> Iterator[StreamItem]:

@@ -68,7 +68,8 @@ _MESSAGES = {
                    ("gauge_names", "str", True), ("gauge_x_m", "f64", True),
                    ("gauge_z_m", "f64", True), ("sample_rate_hz", "f64", False),
                    ("strain_unit", "str", False), ("detector_x_m", "f64", True),
-                   ("detector_names", "str", True), ("source", "str", False)],
+                   ("detector_names", "str", True), ("source", "str", False),
+                   ("gauge_factor", "f64", False)],
 }
 
 
