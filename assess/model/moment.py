@@ -107,6 +107,21 @@ def _moment_at(x, pos, F, bk, S_row, L, na, N):
 
 
 @numba.njit(cache=True, boundscheck=False)
+def _moment_between(x, t, n, x0, speed, dt, F, b, kappa, S_row, L, pos, F_s, bk):
+    """M(x) at an instant t between steps n and n+1: the axles where they are at t, forces
+    and modal loads interpolated linearly (Wilson-theta's linear acceleration)."""
+    na = F.shape[1]
+    N = b.shape[1]
+    s = t / dt - n
+    for k in range(na):
+        pos[k] = x0[k] + speed * t
+        F_s[k] = (1.0 - s) * F[n, k] + s * F[n + 1, k]
+    for j in range(N):
+        bk[j] = kappa[j] * ((1.0 - s) * b[n, j] + s * b[n + 1, j])
+    return _moment_at(x, pos, F_s, bk, S_row, L, na, N)
+
+
+@numba.njit(cache=True, boundscheck=False)
 def _mr_at(x, pos, F, L):
     m = 0.0
     for i in range(pos.shape[0]):
@@ -255,13 +270,7 @@ def _field_maximum(xs, ST, kappa, x0, speed, dt, F, b, L, i_mid):
         n = int(math.floor(t / dt))
         if n < 0 or n >= n_t - 1:
             continue
-        s = t / dt - n
-        for k in range(na):
-            pos[k] = x0[k] + speed * t
-            F_s[k] = (1.0 - s) * F[n, k] + s * F[n + 1, k]
-        for j in range(N):
-            bk[j] = kappa[j] * ((1.0 - s) * b[n, j] + s * b[n + 1, j])
-        m = _moment_at(x_mid, pos, F_s, bk, S_row, L, na, N)
+        m = _moment_between(x_mid, t, n, x0, speed, dt, F, b, kappa, S_row, L, pos, F_s, bk)
         if m > mid_best:
             mid_best = m
             t_mid = t
@@ -302,14 +311,10 @@ def _field_maximum(xs, ST, kappa, x0, speed, dt, F, b, L, i_mid):
                 t = (xs[g] - x0[i]) / speed
                 if int(math.floor(t / dt)) != n:
                     continue
-                s = t / dt - n
-                for k in range(na):
-                    pos[k] = x0[k] + speed * t
-                    F_s[k] = (1.0 - s) * F[n, k] + s * F[n + 1, k]
                 for j in range(N):
-                    bk[j] = kappa[j] * ((1.0 - s) * b[n, j] + s * b[n + 1, j])
                     S_row[j] = ST[j, g]
-                m = _moment_at(xs[g], pos, F_s, bk, S_row, L, na, N)
+                m = _moment_between(xs[g], t, n, x0, speed, dt, F, b, kappa, S_row, L, pos,
+                                    F_s, bk)
                 if m > best:
                     best = m
                     g_best = g
