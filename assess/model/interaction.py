@@ -590,10 +590,12 @@ def free_beam_rows(sys: CoupledSystem, dt: float, theta: float, q0, qd0, n_rows:
 
 @numba.njit(cache=True)
 def _free_mode(A, s, out):
-    cur = s.copy()
+    d, v, a = s[0], s[1], s[2]
     for k in range(out.shape[1]):
-        out[0, k], out[1, k], out[2, k] = cur[0], cur[1], cur[2]
-        cur = A @ cur
+        out[0, k], out[1, k], out[2, k] = d, v, a
+        d, v, a = (A[0, 0] * d + A[0, 1] * v + A[0, 2] * a,
+                   A[1, 0] * d + A[1, 1] * v + A[1, 2] * a,
+                   A[2, 0] * d + A[2, 1] * v + A[2, 2] * a)
 
 
 @numba.njit(cache=True, boundscheck=False, fastmath=True)
