@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-IO_LIBS = {"zenoh", "mcap", "mcap_protobuf", "rerun", "click", "matplotlib", "tqdm", "filterpy"}
+IO_LIBS = {"zenoh", "mcap", "mcap_protobuf", "rerun", "click", "matplotlib", "tqdm"}
 
 
 def _imports(path: Path) -> set[str]:

@@ -1,0 +1,65 @@
+"""The moment-field estimator on simulated crossings it was not tuned on (seed 11)."""
+
+import numpy as np
+import pytest
+
+from assess.estimation import EstimatorModel, axle_geometry, estimate_crossing
+from assess.model import beam_preset
+from sensors.daq import MeasurementModel
+from sensors.gauges import default_layout
+from sensors.simulator import BridgeSimulation, TrafficSpec
+
+
+def _crossings(noise_ue, road, n=3, seed=11):
+    b = beam_preset(25)
+    g = default_layout(b, 7)
+    sim = BridgeSimulation("b", b, g, TrafficSpec("fleet", n, road=road),
+                           MeasurementModel(noise_ue=noise_ue), seed=seed)
+    ev = list(sim.events())
+    frames = [e for k, e in ev if k == "strain"]
+    t = np.concatenate([f.times_ns() for f in frames]) * 1e-9
+    y = np.vstack([f.strain for f in frames]).astype(float)
+    axles = [e for k, e in ev if k == "axle"]
+    truths = [e for k, e in ev if k == "truth"]
+    model = EstimatorModel(b, g.positions, g.depth, modes=4)
+    for c, truth in enumerate(truths):
+        mine = axles[10 * c:10 * (c + 1)]
+        ent = np.array(sorted(a.t_ns for a in mine if a.detector == "entry")) * 1e-9
+        ext = np.array(sorted(a.t_ns for a in mine if a.detector == "exit")) * 1e-9
+        sel = (t >= ent[0] - 1.0) & (t <= ext[-1] + 0.5)
+        yield model, t[sel], y[sel], ent, ext, truth
+
+
+def test_axle_geometry_from_detectors():
+    speed, offs = axle_geometry(np.array([1.0, 1.12, 1.324]), np.array([2.0, 2.12, 2.324]), 25.0)
+    assert speed == pytest.approx(25.0)
+    np.testing.assert_allclose(offs, [0.0, 3.0, 8.1])
+
+
+def test_noise_free_crossings_are_recovered():
+    """Same model family as the data (4 of its 10 modes): the moment field's maximum to
+    0.005 in FDAF, the gross weight to 1 %, the COP to 0.25 m (the envelope is flat to
+    0.1 % over about that distance, so the COP is poorly conditioned even without noise)."""
+    for model, t, y, ent, ext, truth in _crossings(0.0, "smooth"):
+        e = estimate_crossing(model, t, y, ent, ext, noise_sd=0.05e-6)
+        assert e.fdaf == pytest.approx(truth["fdaf"], abs=0.005)
+        assert e.daf == pytest.approx(truth["daf"], abs=0.005)
+        assert e.cop == pytest.approx(truth["cop_m"], abs=0.25)
+        assert e.gross_weight == pytest.approx(truth["gvw_N"], rel=0.01)
+
+
+def test_noisy_crossings_on_a_rough_road():
+    """1 microstrain noise, class A road: FDAF within 0.02, weight within 3 % (the issue's
+    goals are 0.01 and 3 % in 95 % of crossings, measured in docs/ACCURACY.md)."""
+    for model, t, y, ent, ext, truth in _crossings(1.0, "A"):
+        e = estimate_crossing(model, t, y, ent, ext, noise_sd=1e-6)
+        assert e.fdaf == pytest.approx(truth["fdaf"], abs=0.02)
+        assert e.gross_weight == pytest.approx(truth["gvw_N"], rel=0.03)
+
+
+def test_a_missing_gauge_is_survived():
+    model, t, y, ent, ext, truth = next(_crossings(1.0, "A", n=1))
+    y = y.copy()
+    y[:, 3] = np.nan  # the mid-span gauge goes silent
+    e = estimate_crossing(model, t, y, ent, ext, noise_sd=1e-6)
+    assert e.fdaf == pytest.approx(truth["fdaf"], abs=0.03)
