@@ -17,6 +17,9 @@ from __future__ import annotations
 import argparse
 import json
 import multiprocessing as mp
+
+# a fresh interpreter for the subscriber: forking after Zenoh has run in this process is unsafe
+MP = mp.get_context("spawn")
 import time
 
 import numpy as np
@@ -65,8 +68,8 @@ def throughput(crossings):
     n_frames = sum(it.stream == "strain" for it in items)
     data_s = max(it.t_ns for it in items) / 1e9
     port = free_port()
-    res = mp.Queue()
-    sub = mp.Process(target=_subscriber, args=(port, "bench", n_frames, res, False))
+    res = MP.Queue()
+    sub = MP.Process(target=_subscriber, args=(port, "bench", n_frames, res, False))
     sub.start()
     t = time.perf_counter()
     publish(stream_items(sim), "bench", meta_message("bench", beam, g, "bench"),
@@ -94,8 +97,8 @@ def pacing():
 def latency(seconds):
     port = free_port()
     n = int(seconds * 20)
-    res = mp.Queue()
-    sub = mp.Process(target=_subscriber, args=(port, "lat", n, res, True))
+    res = MP.Queue()
+    sub = MP.Process(target=_subscriber, args=(port, "lat", n, res, True))
     sub.start()
     import zenoh
 
