@@ -16,11 +16,11 @@ import json
 
 import numpy as np
 
-from assess.estimation import EstimatorModel, estimate_crossing
+from assess.estimation import EstimatorModel, estimate_crossing, group_axles
 from assess.model import beam_preset
 from sensors.daq import MeasurementModel
 from sensors.gauges import default_layout
-from sensors.simulator import BridgeSimulation, TrafficSpec
+from sensors.simulator import BridgeSimulation, TrafficSpec, record_arrays
 
 
 def run(road: str, noise: float, n: int, seed: int) -> dict:
@@ -28,18 +28,10 @@ def run(road: str, noise: float, n: int, seed: int) -> dict:
     g = default_layout(b, 7)
     sim = BridgeSimulation("acc", b, g, TrafficSpec("fleet", n, road=road),
                            MeasurementModel(noise_ue=noise), seed=seed)
-    ev = list(sim.events())
-    frames = [e for k, e in ev if k == "strain"]
-    t = np.concatenate([f.times_ns() for f in frames]) * 1e-9
-    y = np.vstack([f.strain for f in frames]).astype(float)
-    axles = [e for k, e in ev if k == "axle"]
-    truths = [e for k, e in ev if k == "truth"]
+    t, y, entry, exit_, truths = record_arrays(list(sim.events()))
     model = EstimatorModel(b, g.positions, g.depth, modes=4)
     err = {k: [] for k in ("fdaf", "daf", "safety_pct", "cop_m", "gvw_pct")}
-    for c, tr in enumerate(truths):
-        mine = axles[10 * c:10 * (c + 1)]
-        ent = np.array(sorted(a.t_ns for a in mine if a.detector == "entry")) * 1e-9
-        ext = np.array(sorted(a.t_ns for a in mine if a.detector == "exit")) * 1e-9
+    for (ent, ext), tr in zip(group_axles(entry, exit_), truths, strict=True):
         sel = (t >= ent[0] - 1.0) & (t <= ext[-1] + 0.5)
         e = estimate_crossing(model, t[sel], y[sel], ent, ext, max(noise, 0.05) * 1e-6)
         err["fdaf"].append(abs(e.fdaf - tr["fdaf"]))

@@ -17,9 +17,6 @@ from __future__ import annotations
 import argparse
 import json
 import multiprocessing as mp
-
-# a fresh interpreter for the subscriber: forking after Zenoh has run in this process is unsafe
-MP = mp.get_context("spawn")
 import time
 
 import numpy as np
@@ -31,6 +28,9 @@ from sensors.daq import MeasurementModel
 from sensors.gauges import default_layout
 from sensors.service import meta_message, publish, stream_items
 from sensors.simulator import BridgeSimulation, TrafficSpec
+
+# a fresh interpreter for the subscriber: forking after Zenoh has run in this process is unsafe
+MP = mp.get_context("spawn")
 
 
 def _subscriber(port, bridge, n_expected, result, latency):

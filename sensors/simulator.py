@@ -36,7 +36,7 @@ from assess.wire import AxleEvent, StrainBlock
 from sensors.daq import Acquisition, MeasurementModel
 from sensors.gauges import GaugeArray, strain
 
-__all__ = ["BridgeSimulation", "TrafficSpec"]
+__all__ = ["BridgeSimulation", "TrafficSpec", "record_arrays"]
 
 
 @dataclass(frozen=True)
@@ -234,3 +234,14 @@ class BridgeSimulation:
         self._seq += 1
         return StrainBlock(self.bridge, self._seq, self.t0_ns + self._pending_t0,
                            self.gauges.sample_rate, np.ascontiguousarray(block))
+
+
+def record_arrays(events):
+    """A simulation's events as arrays: (t s, strain (n, g), entry s, exit s, truths)."""
+    frames = [e for k, e in events if k == "strain"]
+    t = np.concatenate([f.times_ns() for f in frames]) * 1e-9
+    y = np.vstack([f.strain for f in frames]).astype(float)
+    axles = [e for k, e in events if k == "axle"]
+    entry = np.array([a.t_ns for a in axles if a.detector == "entry"]) * 1e-9
+    exit_ = np.array([a.t_ns for a in axles if a.detector == "exit"]) * 1e-9
+    return t, y, entry, exit_, [e for k, e in events if k == "truth"]

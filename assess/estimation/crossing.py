@@ -22,7 +22,7 @@ from assess.errors import ConfigError
 from assess.estimation.statespace import EstimatorModel, _shapes, measurement_matrix, transition
 from assess.model.moment import field_maximum, section_grid, static_envelope
 
-__all__ = ["CrossingEstimate", "axle_geometry", "estimate_crossing"]
+__all__ = ["CrossingEstimate", "axle_geometry", "estimate_crossing", "group_axles"]
 
 
 @dataclass(frozen=True)
@@ -42,6 +42,26 @@ class CrossingEstimate:
     @property
     def safety_coefficient(self) -> float:
         return self.fdaf / self.daf
+
+
+def group_axles(entry_s: np.ndarray, exit_s: np.ndarray, max_gap_s: float = 1.0):
+    """Vehicles from axle-detector times: [(entry times, exit times)] per vehicle.
+
+    Consecutive entry passages closer than ``max_gap_s`` belong to one vehicle; its exits are
+    the same number of exit passages that follow its first entry, in order (one vehicle on
+    the span at a time).
+    """
+    entry_s = np.sort(np.asarray(entry_s, float))
+    exit_s = np.sort(np.asarray(exit_s, float))
+    groups, start = [], 0
+    for k in range(1, entry_s.size + 1):
+        if k == entry_s.size or entry_s[k] - entry_s[k - 1] > max_gap_s:
+            ent = entry_s[start:k]
+            after = exit_s[exit_s > ent[0]]
+            if after.size >= ent.size:
+                groups.append((ent, after[: ent.size]))
+            start = k
+    return groups
 
 
 def axle_geometry(entry_s: np.ndarray, exit_s: np.ndarray, span: float):

@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from assess.estimation import EstimatorModel, axle_geometry, estimate_crossing
+from assess.estimation import EstimatorModel, axle_geometry, estimate_crossing, group_axles
 from assess.model import beam_preset
 from sensors.daq import MeasurementModel
 from sensors.gauges import default_layout
-from sensors.simulator import BridgeSimulation, TrafficSpec
+from sensors.simulator import BridgeSimulation, TrafficSpec, record_arrays
 
 
 def _crossings(noise_ue, road, n=3, seed=11):
@@ -15,17 +15,11 @@ def _crossings(noise_ue, road, n=3, seed=11):
     g = default_layout(b, 7)
     sim = BridgeSimulation("b", b, g, TrafficSpec("fleet", n, road=road),
                            MeasurementModel(noise_ue=noise_ue), seed=seed)
-    ev = list(sim.events())
-    frames = [e for k, e in ev if k == "strain"]
-    t = np.concatenate([f.times_ns() for f in frames]) * 1e-9
-    y = np.vstack([f.strain for f in frames]).astype(float)
-    axles = [e for k, e in ev if k == "axle"]
-    truths = [e for k, e in ev if k == "truth"]
+    t, y, entry, exit_, truths = record_arrays(list(sim.events()))
     model = EstimatorModel(b, g.positions, g.depth, modes=4)
-    for c, truth in enumerate(truths):
-        mine = axles[10 * c:10 * (c + 1)]
-        ent = np.array(sorted(a.t_ns for a in mine if a.detector == "entry")) * 1e-9
-        ext = np.array(sorted(a.t_ns for a in mine if a.detector == "exit")) * 1e-9
+    groups = group_axles(entry, exit_)
+    assert len(groups) == len(truths)
+    for (ent, ext), truth in zip(groups, truths, strict=True):
         sel = (t >= ent[0] - 1.0) & (t <= ext[-1] + 0.5)
         yield model, t[sel], y[sel], ent, ext, truth
 
