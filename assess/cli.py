@@ -300,7 +300,7 @@ def crossing(span, mass_per_length, youngs_modulus, inertia, damping, bridge_fil
 def sweep(span, mass_per_length, youngs_modulus, inertia, damping, bridge_file, vehicle_file,
           speeds, road, seed, profile_file, approach, modes, dt, section_spacing, damping_moment,
           csv_file, as_json, plot, progress):
-    """DAF, FDAF and COP per speed over one road (Fig. 6)."""
+    """DAF, FDAF and COP per speed over one road (as Figure 6)."""
     from tqdm import tqdm
 
     from assess.studies.speed import parse_speed_range, speed_sweep
@@ -452,7 +452,7 @@ def study():
 @click.option("--speeds", default="30:150:1", show_default=True, help="km/h, start:stop:step.")
 @campaign_options
 def study_speed(span, speeds, out_dir, workers, scheduler, seed, progress, as_json):
-    """DAF, FDAF and COP against speed on a smooth road (Fig. 6)."""
+    """DAF, FDAF and COP against speed on a smooth road (as Figure 6)."""
     from assess.studies.campaigns import sweep_tasks
     from assess.studies.speed import parse_speed_range
 
