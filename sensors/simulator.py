@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -88,7 +88,6 @@ class _Cursor:
     q: np.ndarray | None = None
     qd: np.ndarray | None = None
     qdd: np.ndarray | None = None
-    moments: list = field(default_factory=list)
 
 
 class BridgeSimulation:

@@ -52,6 +52,26 @@ class CrossingCase:
     approach: float | None = None
 
 
+@numba.njit(cache=True, boundscheck=False, fastmath=True)
+def _lane_shapes(st, ct, of, x_front0, speed, t, L, resync, cd, sd, on, two_c, sm1, sj):
+    """For one axle in every lane at time t: sin/cos of pi x / L (exact on ``resync``, else
+    advanced by the lane's fixed rotation), whether it is on the span, and the seeds of the
+    Chebyshev recurrence sin((j+1)a) = 2 cos(a) sin(j a) - sin((j-1)a)."""
+    for l in range(st.shape[0]):
+        x = x_front0[l] + speed[l] * t - of[l]
+        on[l] = 1.0 if (x >= 0.0 and x <= L) else 0.0
+        if resync:
+            st[l] = math.sin(math.pi * x / L)
+            ct[l] = math.cos(math.pi * x / L)
+        else:
+            s0 = st[l]
+            st[l] = s0 * cd[l] + ct[l] * sd[l]
+            ct[l] = ct[l] * cd[l] - s0 * sd[l]
+        two_c[l] = 2.0 * ct[l]
+        sm1[l] = 0.0
+        sj[l] = st[l] * on[l]
+
+
 @numba.njit(cache=True, boundscheck=False, fastmath=True, error_model="numpy")
 def _batch_kernel(Cv, Kv, Sv_inv, cb, kb, sb_inv, two_zeta_omega, dof, kt, P, offs, L,
                   x_front0, speed, dt, step0, n_steps, lane_steps, r_n, r_theta, theta,
@@ -123,22 +143,8 @@ def _batch_kernel(Cv, Kv, Sv_inv, cb, kb, sb_inv, two_zeta_omega, dof, kt, P, of
         if live:
             for i in range(na):
                 on_any[i] = False
-                st = s_th[i]
-                ct = c_th[i]
-                of = offs[i]
-                for l in range(B):
-                    x = x_front0[l] + speed[l] * (step * dt + tau) - of[l]
-                    on[l] = 1.0 if (x >= 0.0 and x <= L) else 0.0
-                    if resync:
-                        st[l] = math.sin(math.pi * x / L)
-                        ct[l] = math.cos(math.pi * x / L)
-                    else:
-                        s0 = st[l]
-                        st[l] = s0 * cd[l] + ct[l] * sd[l]
-                        ct[l] = ct[l] * cd[l] - s0 * sd[l]
-                    two_c[l] = 2.0 * ct[l]
-                    sm1[l] = 0.0
-                    sj[l] = st[l] * on[l]
+                _lane_shapes(s_th[i], c_th[i], offs[i], x_front0, speed, step * dt + tau, L,
+                             resync, cd, sd, on, two_c, sm1, sj)
                 for l in range(B):
                     if on[l] > 0.5:
                         on_any[i] = True
@@ -339,20 +345,8 @@ def _batch_kernel(Cv, Kv, Sv_inv, cb, kb, sb_inv, two_zeta_omega, dof, kt, P, of
             for l in range(B):
                 tmp[l] = src[l]
             if live:
-                s1, c1, of = s_1[i], c_1[i], offs[i]
-                for l in range(B):
-                    x = x_front0[l] + speed[l] * (step + 1) * dt - of[l]
-                    on[l] = 1.0 if (x >= 0.0 and x <= L) else 0.0
-                    if resync:
-                        s1[l] = math.sin(math.pi * x / L)
-                        c1[l] = math.cos(math.pi * x / L)
-                    else:
-                        s0 = s1[l]
-                        s1[l] = s0 * cd[l] + c1[l] * sd[l]
-                        c1[l] = c1[l] * cd[l] - s0 * sd[l]
-                    two_c[l] = 2.0 * c1[l]
-                    sm1[l] = 0.0
-                    sj[l] = s1[l] * on[l]
+                _lane_shapes(s_1[i], c_1[i], offs[i], x_front0, speed, (step + 1) * dt, L,
+                             resync, cd, sd, on, two_c, sm1, sj)
                 for j in range(N):
                     dj = d[nv + j]
                     for l in range(B):

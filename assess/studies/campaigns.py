@@ -41,7 +41,6 @@ __all__ = [
     "fleet_rng",
     "fleet_sample",
     "fleet_tasks",
-    "histogram",
     "roughness_tasks",
     "run_profile_task",
     "select_heaviest",
@@ -291,12 +290,6 @@ def summarize(rows: Sequence[dict], by: Sequence[str] = ("span_m", "road")) -> d
         s["uplift_crossings"] = int(sum(r["uplift_steps"] > 0 for r in g))
         out[key] = s
     return out
-
-
-def histogram(values: Sequence[float], bins: int | Sequence[float] = 20, range_=None):
-    """(counts, edges) of ``values``: a thin wrapper that keeps the call sites uniform."""
-    counts, edges = np.histogram(np.asarray(values, dtype=float), bins=bins, range=range_)
-    return counts, edges
 
 
 def with_damping(beam: Beam, ratios: Sequence[float]) -> list[Beam]:

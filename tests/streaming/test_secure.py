@@ -41,16 +41,8 @@ def deployment(tmp_path):
     router.wait(timeout=10)
 
 
-def _wait(pred, timeout):
-    t_end = time.monotonic() + timeout
-    while time.monotonic() < t_end:
-        if pred():
-            return True
-        time.sleep(0.02)
-    return False
 
-
-def test_tls_stream_reaches_the_node_and_no_one_else_can_inject(deployment):
+def test_tls_stream_reaches_the_node_and_no_one_else_can_inject(deployment, wait_until):
     node_q, intruder_q = queue.Queue(), queue.Queue()
     with open_session(make_config(config_file=str(deployment["node-b9"]))) as node, \
             open_session(make_config(config_file=str(deployment["intruder"]))) as intr:
@@ -65,7 +57,7 @@ def test_tls_stream_reaches_the_node_and_no_one_else_can_inject(deployment):
              "--as-fast-as-possible", "--wait-subscriber", "10", "--zenoh-config",
              str(deployment["sensor-b9"])], capture_output=True, text=True, timeout=120)
         assert sensor.returncode == 0, sensor.stderr
-        assert _wait(lambda: node_q.qsize() > 10, 10), "the stream crosses the TLS link"
+        assert wait_until(lambda: node_q.qsize() > 10, 10), "the stream crosses the TLS link"
         time.sleep(0.5)
         frames = [node_q.get() for _ in range(node_q.qsize())]
         assert b"forged frame" not in frames

@@ -5,7 +5,6 @@ import re
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -23,16 +22,8 @@ def _sensor(port, *extra, pipe=True):
                              "--road", "A", *extra], stdout=out, stderr=out, text=True)
 
 
-def _wait(pred, timeout):
-    t_end = time.monotonic() + timeout
-    while time.monotonic() < t_end:
-        if pred():
-            return True
-        time.sleep(0.02)
-    return False
 
-
-def test_two_processes_frames_in_order_meta_and_liveliness():
+def test_two_processes_frames_in_order_meta_and_liveliness(wait_until):
     port = free_port()
     p = _sensor(port, "--as-fast-as-possible", "--wait-subscriber", "20")
     frames, live = queue.Queue(), queue.Queue()
@@ -43,17 +34,17 @@ def test_two_processes_frames_in_order_meta_and_liveliness():
             lsub = s.liveliness().declare_subscriber(key("t1", "alive/**"),
                                                      lambda smp: live.put(str(smp.kind)),
                                                      history=True)
-            assert _wait(lambda: not live.empty(), 20), "liveliness token of the sensor"
+            assert wait_until(lambda: not live.empty(), 20), "liveliness token of the sensor"
             metas = [r.ok for r in s.get(key("t1", "meta"), timeout=5.0) if r.ok]
             assert metas and decode("BridgeMeta", metas[0].payload.to_bytes()).span_m == 25.0
             out, err = p.communicate(timeout=120)
             assert p.returncode == 0, err
             n = int(re.search(r"published (\d+) strain frames", out).group(1))
-            _wait(lambda: frames.qsize() >= n, 10)
+            wait_until(lambda: frames.qsize() >= n, 10)
             got = [decode_strain(frames.get()) for _ in range(frames.qsize())]
             assert [b.seq for b in got] == list(range(1, n + 1)), "complete and in order"
             assert all(b.strain.shape == (50, 5) for b in got[:-1])
-            assert _wait(lambda: "DELETE" in "".join(live.get() for _ in range(live.qsize())),
+            assert wait_until(lambda: "DELETE" in "".join(live.get() for _ in range(live.qsize())),
                          10), "liveliness lost when the sensor stops"
             sub.undeclare()
             lsub.undeclare()
@@ -62,7 +53,7 @@ def test_two_processes_frames_in_order_meta_and_liveliness():
             p.kill()
 
 
-def test_liveliness_lost_when_the_sensor_is_killed():
+def test_liveliness_lost_when_the_sensor_is_killed(wait_until):
     port = free_port()
     p = _sensor(port, "--speedup", "1", pipe=False)
     events = queue.Queue()
@@ -71,10 +62,10 @@ def test_liveliness_lost_when_the_sensor_is_killed():
             lsub = s.liveliness().declare_subscriber(key("t1", "alive/**"),
                                                      lambda smp: events.put(str(smp.kind)),
                                                      history=True)
-            assert _wait(lambda: not events.empty(), 30)
+            assert wait_until(lambda: not events.empty(), 30)
             assert "PUT" in events.get()
             p.send_signal(signal.SIGKILL)
-            assert _wait(lambda: not events.empty(), 10)
+            assert wait_until(lambda: not events.empty(), 10)
             assert "DELETE" in events.get()
             lsub.undeclare()
     finally:
@@ -83,7 +74,7 @@ def test_liveliness_lost_when_the_sensor_is_killed():
         p.wait()
 
 
-def test_bad_frames_are_counted_and_the_stream_goes_on():
+def test_bad_frames_are_counted_and_the_stream_goes_on(wait_until):
     port = free_port()
     counters, good = FrameCounters(), []
 
@@ -99,12 +90,12 @@ def test_bad_frames_are_counted_and_the_stream_goes_on():
             open_session(make_config(connect=[f"tcp/127.0.0.1:{port}"])) as b:
         sub = b.declare_subscriber(key("t2", "strain"), on_frame)
         pub = a.declare_publisher(key("t2", "strain"))
-        assert _wait(lambda: pub.matching_status.matching, 10)
+        assert wait_until(lambda: pub.matching_status.matching, 10)
         for k, data in enumerate([encode_strain(block), b"\x00garbage", encode_strain(block),
                                   b"", encode_strain(block)]):
             pub.put(data if data else b"\x08\x09")  # version 9
             del k
-        assert _wait(lambda: counters["ok"] + counters.rejected == 5, 10)
+        assert wait_until(lambda: counters["ok"] + counters.rejected == 5, 10)
         assert counters["ok"] == 3 and counters.rejected == 2
         sub.undeclare()
         pub.undeclare()
