@@ -10,12 +10,13 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[dev]'
+	$(VENV)/bin/rerun analytics disable >/dev/null
 	touch $(STAMP)
 
 venv: $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/spanwise crossing --span 25 --speed 90
+	$(VENV)/bin/spanwise demo
 
 test: $(STAMP)
 	$(VENV)/bin/ruff check .

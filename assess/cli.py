@@ -637,6 +637,104 @@ def _discover(group: click.Group) -> None:
             group.add_command(ep.load(), ep.name)
 
 
+# -- the live assessment node -----------------------------------------------------------------
+@cli.command()
+@bridge_options
+@click.option("--name", "bridge_name", default="bridge1", show_default=True,
+              help="Bridge name: the node subscribes to spanwise/<name>/...")
+@click.option("--connect", default="tcp/127.0.0.1:7447", show_default=True,
+              help="Zenoh endpoint of the sensors (loopback by default).")
+@click.option("--zenoh-config", type=click.Path(dir_okay=False), default=None,
+              help="Zenoh JSON5 configuration (routers elsewhere, TLS, access control).")
+@click.option("--gauges", default=None,
+              help="Gauge sections, m, as a comma list [default: the sensors' meta].")
+@click.option("--depth", type=float, default=None,
+              help="Gauges' distance below the neutral axis, m [default: the sensors' meta].")
+@click.option("--rate", type=float, default=None,
+              help="Sample rate, Hz [default: the sensors' meta].")
+@click.option("--noise", type=float, default=1.0, show_default=True,
+              help="Strain noise of the gauges, microstrain RMS.")
+@click.option("--no-detectors", is_flag=True,
+              help="Find crossings, speed and axles in the strains (no axle detectors).")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
+              help="Folder for node.mcap and node.rrd [default: runs/node-<time>].")
+@click.option("--seconds", type=float, default=None, help="Stop after this many s.")
+@click.option("--crossings", "n_crossings", type=int, default=None,
+              help="Stop after this many crossings.")
+@click.option("--keep-running", is_flag=True,
+              help="Do not stop when the sensors report that they have finished.")
+@click.option("--meta-timeout", type=float, default=10.0, show_default=True,
+              help="Wait this long for the sensors' meta, s.")
+@click.option("--no-rerun", is_flag=True, help="No Rerun recording.")
+@click.option("--spawn", is_flag=True, help="Also show the run in a local Rerun viewer.")
+@click.option("--serve", is_flag=True, help="Also serve a Rerun web viewer.")
+@click.option("--bind", default="127.0.0.1", show_default=True,
+              help="Address the viewer's servers bind to.")
+@click.option("--web-port", type=int, default=9090, show_default=True,
+              help="Port of the web viewer (--serve).")
+@click.option("--grpc-port", type=int, default=9876, show_default=True,
+              help="Port of the viewer's gRPC server (--spawn, --serve).")
+def node(span, mass_per_length, youngs_modulus, inertia, damping, bridge_file, bridge_name,
+         connect, zenoh_config, gauges, depth, rate, noise, no_detectors, out_dir, seconds,
+         n_crossings, keep_running, meta_timeout, no_rerun, spawn, serve, bind, web_port,
+         grpc_port):
+    """Assess every crossing of one bridge live: full-length moment, COP, FDAF, coefficient.
+
+    Subscribes to the bridge's strain and axle streams, publishes each crossing's assessment
+    on spanwise/<name>/assessment and the node's status every second, records every input and
+    output to node.mcap and logs the view to node.rrd (open it with `rerun node.rrd`).
+    """
+    import time as _time
+
+    from assess.io.zenoh_session import make_config
+    from assess.node import AssessmentNode, assessor_for, query_meta
+
+    beam = _beam(span, mass_per_length, youngs_modulus, inertia, damping, bridge_file)
+    cfg = make_config(connect=[connect] if not zenoh_config else (), config_file=zenoh_config)
+    meta = None
+    if gauges is None or depth is None or rate is None:
+        meta = query_meta(cfg, bridge_name, meta_timeout)
+        if meta is None:
+            raise ConfigError(f"bridge {bridge_name!r}: its sensors' meta did not answer in "
+                              f"{meta_timeout:g} s; give --gauges, --depth and --rate")
+        if abs(meta.span_m - beam.span) > 1e-6:
+            raise ConfigError(f"span = {beam.span:g} m, but the sensors of {bridge_name!r} "
+                              f"describe a {meta.span_m:g} m span: give the bridge's --span "
+                              f"or --bridge")
+    try:
+        xs = [float(v) for v in gauges.split(",")] if gauges else list(meta.gauge_x_m)
+    except ValueError:
+        raise ConfigError(f"gauges = {gauges!r}: a comma list of sections, m") from None
+    names = list(meta.gauge_names) if meta is not None and not gauges else \
+        [f"g{i + 1:02d}" for i in range(len(xs))]
+    z = depth if depth is not None else float(meta.gauge_z_m[0])
+    fs = rate if rate is not None else float(meta.sample_rate_hz)
+    assessor = assessor_for(beam, xs, z, fs, noise, detectors=not no_detectors)
+    out = Path(out_dir) if out_dir else Path("runs") / _time.strftime("node-%Y%m%d-%H%M%S")
+
+    def show(r):
+        e = r.estimate
+        click.echo(f"crossing {r.crossing:3d}  {e.speed * 3.6:5.1f} km/h  "
+                   f"GVW {e.gross_weight / 1e3:6.1f} kN  DAF {e.daf:.4f}  FDAF {e.fdaf:.4f} "
+                   f"+- {1.96 * e.fdaf_sd:.4f}  COP {e.cop:5.2f} m  "
+                   f"FDAF/DAF {e.safety_coefficient:.4f}")
+
+    n = AssessmentNode(cfg, bridge_name, assessor, names, out, rerun=not no_rerun,
+                       spawn=spawn, serve=serve, bind=bind, grpc_port=grpc_port,
+                       web_port=web_port, on_result=show)
+    click.echo(f"node: bridge {bridge_name!r}, {len(xs)} gauges, {beam.span:g} m span, "
+               f"recording to {out}/" + (f"; web viewer http://{bind}:{web_port}"
+                                         if serve else ""))
+    try:
+        summary = n.run(seconds=seconds, crossings=n_crossings, until_finished=not keep_running)
+    except KeyboardInterrupt:
+        summary = n.summary(0.0)
+    click.echo(f"{summary['crossings']} crossings; {summary['frames_ok']} frames, "
+               f"{summary['frames_rejected']} rejected, {summary['frames_lost']} lost, "
+               f"{summary['restarts']} sensor restarts; {n.mcap_path}"
+               + (f", {n.rrd_path}" if n.rrd_path else ""))
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI; exit 2 with one line on bad input."""
     _discover(cli)

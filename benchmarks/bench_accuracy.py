@@ -1,46 +1,110 @@
-"""Accuracy of the crossing estimator against simulated truth (not a test).
+"""Accuracy and calibration of the crossing estimator against simulated truth (not a test).
 
-    python benchmarks/bench_accuracy.py [--crossings 200] [--roads A,B] [--noise 1,3] [--seed 101]
+    python benchmarks/bench_accuracy.py [--crossings 200] [--roads A,B] [--noise 1,3]
+                                        [--seed 101] [--no-detectors] [--json]
 
 For each road class and noise level: a simulated bridge (25 m, 7 gauges over the second third,
-1 kHz, fleet traffic from Table 8, seeds the estimator was not developed on) and the
-estimator on every crossing, with only the strains and the axle-detector times. Prints the
-median and 95th percentile of |error| of FDAF, DAF, the safety coefficient (%), the COP (m)
-and the gross weight (%).
+1 kHz, fleet traffic from Table 8, a seed the estimator was not developed on) and the
+estimator on every crossing, with only the strains and the axle-detector times (or, with
+``--no-detectors``, the strains alone). Prints the median, 95th percentile and maximum of
+|error| of FDAF, DAF, the safety coefficient (%), the COP (m), the true envelope at the
+estimated COP (% below the true maximum) and the gross weight (%), and how often the stated
+95 % intervals hold the truth. The estimator's interval scale factors are fitted with
+``--calibrate`` on the development seeds (5-8, four roads), never on the seed scored.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import time
 
 import numpy as np
 
-from assess.estimation import EstimatorModel, estimate_crossing, group_axles
+from assess.estimation import (
+    EstimatorModel,
+    estimate_crossing,
+    find_events,
+    group_axles,
+    identify_axles,
+)
 from assess.model import beam_preset
+from assess.model.moment import section_grid
 from sensors.daq import MeasurementModel
 from sensors.gauges import default_layout
 from sensors.simulator import BridgeSimulation, TrafficSpec, record_arrays
 
+Z95 = 1.959964
+CALIBRATION_SEEDS = (5, 6, 7, 8)  # development seeds, never scored
 
-def run(road: str, noise: float, n: int, seed: int) -> dict:
+
+def crossings(road: str, noise: float, n: int, seed: int, detectors: bool = True,
+              model_kw: dict | None = None, gauges: int = 7):
+    """Per-crossing records: estimate, truth, errors and standardized errors."""
     b = beam_preset(25)
-    g = default_layout(b, 7)
+    g = default_layout(b, gauges)
     sim = BridgeSimulation("acc", b, g, TrafficSpec("fleet", n, road=road),
-                           MeasurementModel(noise_ue=noise), seed=seed)
-    t, y, entry, exit_, truths = record_arrays(list(sim.events()))
-    model = EstimatorModel(b, g.positions, g.depth, modes=4)
+                           MeasurementModel(noise_ue=noise), seed=seed, keep_envelopes=True)
+    events = list(sim.events())
+    t, y, entry, exit_, truths = record_arrays(events)
+    model = EstimatorModel(b, g.positions, g.depth, **(model_kw or {}))
+    sd = max(noise, 0.05) * 1e-6
+    if detectors:
+        groups = group_axles(entry, exit_)
+    else:
+        groups = []
+        for ev in find_events(t, y, max(3 * sd, 2e-6)):
+            f = identify_axles(t, y, g.positions, g.depth, b.span, b.flexural_rigidity, ev)
+            groups.append((f.entry_s, f.exit_s))
+    out = []
+    for (ent, ext), tr in zip(groups, truths, strict=False):
+        sel = (t >= ent[0] - 1.0) & (t <= ext[-1] + 0.1)
+        t0 = time.perf_counter()
+        e = estimate_crossing(model, t[sel], y[sel], ent, ext, sd)
+        wall = time.perf_counter() - t0
+        out.append({"e": e, "tr": tr, "wall": wall})
+    return out, sim
+
+
+def true_envelope_at(sim, tr, x):
+    """The true total-moment envelope at section x relative to the true maximum (for the
+    COP criterion 'the true envelope at the estimated COP within 0.5 %')."""
+    env = sim.envelopes[tr["crossing"]]
+    xs = section_grid(sim.beam.span, 0.05)
+    return float(np.interp(x, xs, env)) / tr["max_total_Nm"]
+
+
+def score(recs, sim=None, envelope: bool = False):
     err = {k: [] for k in ("fdaf", "daf", "safety_pct", "cop_m", "gvw_pct")}
-    for (ent, ext), tr in zip(group_axles(entry, exit_), truths, strict=True):
-        sel = (t >= ent[0] - 1.0) & (t <= ext[-1] + 0.5)
-        e = estimate_crossing(model, t[sel], y[sel], ent, ext, max(noise, 0.05) * 1e-6)
+    z = {k: [] for k in ("fdaf", "daf", "safety", "gvw")}
+    cop_in, env_gap = [], []
+    for r in recs:
+        e, tr = r["e"], r["tr"]
         err["fdaf"].append(abs(e.fdaf - tr["fdaf"]))
         err["daf"].append(abs(e.daf - tr["daf"]))
         err["safety_pct"].append(100 * abs(e.safety_coefficient / tr["safety_coefficient"] - 1))
         err["cop_m"].append(abs(e.cop - tr["cop_m"]))
         err["gvw_pct"].append(100 * abs(e.gross_weight / tr["gvw_N"] - 1))
-    return {k: {"median": float(np.median(v)), "p95": float(np.percentile(v, 95))}
-            for k, v in err.items()} | {"crossings": len(truths)}
+        z["fdaf"].append((e.fdaf - tr["fdaf"]) / e.fdaf_sd)
+        z["daf"].append((e.daf - tr["daf"]) / e.daf_sd)
+        z["safety"].append((e.safety_coefficient - tr["safety_coefficient"]) / e.safety_sd)
+        z["gvw"].append((e.gross_weight - tr["gvw_N"]) / e.gross_weight_sd)
+        cop_in.append(e.cop_interval[0] <= tr["cop_m"] <= e.cop_interval[1])
+        if envelope:
+            env_gap.append(100 * (1 - true_envelope_at(sim, tr, e.cop)))
+    res = {k: {"median": float(np.median(v)), "p95": float(np.percentile(v, 95)),
+               "max": float(np.max(v))} for k, v in err.items()}
+    res["coverage95"] = {k: float(np.mean(np.abs(v) <= Z95)) for k, v in z.items()}
+    res["coverage95"]["cop"] = float(np.mean(cop_in))
+    res["z_p95"] = {k: float(np.percentile(np.abs(v), 95)) for k, v in z.items()}
+    if envelope:
+        res["cop_envelope_pct"] = {"median": float(np.median(env_gap)),
+                                   "p95": float(np.percentile(env_gap, 95))}
+        ok = [(c <= 0.5) or (g <= 0.5) for c, g in zip(err["cop_m"], env_gap, strict=True)]
+        res["cop_goal_rate"] = float(np.mean(ok))
+    res["crossings"] = len(recs)
+    res["wall_median_s"] = float(np.median([r["wall"] for r in recs]))
+    return res
 
 
 def main() -> None:
@@ -49,18 +113,57 @@ def main() -> None:
     ap.add_argument("--roads", default="A,B")
     ap.add_argument("--noise", default="1,3")
     ap.add_argument("--seed", type=int, default=101)
+    ap.add_argument("--no-detectors", action="store_true")
+    ap.add_argument("--gauges", type=int, default=7,
+                    help="gauges evenly over the second third (the default layout has 7)")
+    ap.add_argument("--calibrate", action="store_true",
+                    help="fit the interval scale factors on the development seeds 5-8 (raw "
+                         "covariances): the 95th percentile of |z| / 1.96, pooled")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args()
     out = {}
+    pooled: dict[str, list] = {}
     for road in a.roads.split(","):
         for noise in (float(x) for x in a.noise.split(",")):
-            out[f"{road} {noise:g} ue"] = run(road, noise, a.crossings, a.seed)
+            if a.calibrate:  # several roads: crossings on one road share its errors
+                recs = []
+                for sd in CALIBRATION_SEEDS:
+                    recs += crossings(road, noise, a.crossings // len(CALIBRATION_SEEDS), sd,
+                                      not a.no_detectors, {"sd_scale": (1.0,) * 4},
+                                      a.gauges)[0]
+                out[f"{road} {noise:g} ue"] = score(recs)
+            else:
+                recs, sim = crossings(road, noise, a.crossings, a.seed, not a.no_detectors,
+                                      gauges=a.gauges)
+                out[f"{road} {noise:g} ue"] = score(recs, sim, True)
+            for r in recs:
+                e, tr = r["e"], r["tr"]
+                for k, v in (("fdaf", (e.fdaf - tr["fdaf"]) / e.fdaf_sd),
+                             ("daf", (e.daf - tr["daf"]) / e.daf_sd),
+                             ("safety", (e.safety_coefficient - tr["safety_coefficient"])
+                              / e.safety_sd),
+                             ("gvw", (e.gross_weight - tr["gvw_N"]) / e.gross_weight_sd)):
+                    pooled.setdefault(k, []).append(abs(v))
+    if a.calibrate:
+        out["scale"] = {k: float(np.percentile(v, 95) / Z95) for k, v in pooled.items()}
     if a.json:
         print(json.dumps(out))
         return
     for case, r in out.items():
-        print(f"{case} ({r['crossings']} crossings): " + "; ".join(
-            f"{k} {v['median']:.4f} / {v['p95']:.4f}" for k, v in r.items() if k != "crossings"))
+        if case == "scale":
+            print("interval scale factors (fdaf, daf, safety, gvw):",
+                  tuple(round(r[k], 3) for k in ("fdaf", "daf", "safety", "gvw")))
+            continue
+        print(f"{case} ({r['crossings']} crossings, {r['wall_median_s'] * 1e3:.0f} ms each):")
+        for k in ("fdaf", "daf", "safety_pct", "cop_m", "gvw_pct"):
+            v = r[k]
+            print(f"  |{k}| median {v['median']:.4f}  p95 {v['p95']:.4f}  max {v['max']:.4f}")
+        if "cop_envelope_pct" in r:
+            print(f"  true envelope at the estimated COP: {r['cop_envelope_pct']['median']:.3f}"
+                  f" / {r['cop_envelope_pct']['p95']:.3f} % below the maximum; COP goal met "
+                  f"in {100 * r['cop_goal_rate']:.1f} %")
+        print("  95 % intervals hold the truth: " + ", ".join(
+            f"{k} {100 * v:.1f} %" for k, v in r["coverage95"].items()))
 
 
 if __name__ == "__main__":

@@ -26,7 +26,7 @@ from assess.errors import ConfigError, check_positive
 from assess.model.beam import Beam
 from assess.model.crossing import entry_step, simulate
 from assess.model.interaction import coupled_system_for, free_beam_rows
-from assess.model.moment import inertial_coefficients, static_moment
+from assess.model.moment import inertial_coefficients, section_grid, static_moment
 from assess.model.road import ISO8608, ProfileConvention, RoadProfile, iso8608_profile
 from assess.model.settings import DEFAULT_SETTINGS, Settings
 from assess.model.vehicle import ArticulatedTruck
@@ -96,7 +96,7 @@ class BridgeSimulation:
     def __init__(self, bridge: str, beam: Beam, gauges: GaugeArray, traffic: TrafficSpec,
                  measurement: MeasurementModel, seed: int = 0,
                  settings: Settings = DEFAULT_SETTINGS, frame_samples: int = 50,
-                 t0_ns: int = 0):
+                 t0_ns: int = 0, keep_envelopes: bool = False):
         gauges.check_on(beam)
         if int(frame_samples) != frame_samples or frame_samples < 1:
             raise ConfigError(f"frame samples = {frame_samples!r}: must be a whole number >= 1")
@@ -119,6 +119,9 @@ class BridgeSimulation:
         self._axle_seq = 0
         self._pending = np.zeros((0, gauges.n), np.float32)
         self._pending_t0 = 0
+        # for scoring: max_t M(x, t) of every crossing on the 0.05 m section grid
+        self.keep_envelopes = keep_envelopes
+        self.envelopes: list[np.ndarray] = []
 
     def _plan(self, rng):
         t = self.traffic
@@ -174,6 +177,9 @@ class BridgeSimulation:
             cur.q, cur.qd = c.modal_displacement[-1].copy(), c.modal_velocity[-1].copy()
             cur.qdd = c.modal_acceleration[-1].copy()
             m = c.metrics()
+            if self.keep_envelopes:
+                self.envelopes.append(c.total_moment(section_grid(self.beam.span,
+                                                                  0.05)).max(axis=0))
             v = c.system.vehicle
             yield "truth", {
                 "bridge": self.bridge, "crossing": k,

@@ -16,32 +16,76 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from filterpy.kalman import KalmanFilter
+from filterpy.kalman import batch_filter, rts_smoother
 
 from assess.errors import ConfigError
-from assess.estimation.statespace import EstimatorModel, _shapes, measurement_matrix, transition
-from assess.model.moment import field_maximum, section_grid, static_envelope
+from assess.estimation.statespace import (
+    EstimatorModel,
+    _shapes,
+    measurement_matrix,
+    moment_rows,
+    transition,
+)
+from assess.model.moment import (
+    field_maximum,
+    influence_line,
+    section_grid,
+    static_envelope,
+    static_moment,
+)
 
 __all__ = ["CrossingEstimate", "axle_geometry", "estimate_crossing", "group_axles"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class CrossingEstimate:
+    """One crossing's assessment. ``*_sd`` are standard deviations from the smoother's
+    covariance (linearized at the estimate); ``cop_interval`` holds the sections whose
+    estimated envelope is within 1.96 standard deviations of the maximum."""
+
     daf: float
     fdaf: float
     cop: float  # m
     static_loads: np.ndarray  # N
     gross_weight: float  # N
-    gross_weight_sd: float  # N, from the smoother's covariance
+    gross_weight_sd: float  # N
     speed: float  # m/s
     max_total: float  # N m
     max_total_mid: float  # N m
     static_max_mid: float  # N m
     static_cop: float  # m
+    daf_sd: float = math.nan
+    fdaf_sd: float = math.nan
+    safety_sd: float = math.nan
+    cop_interval: tuple[float, float] = (math.nan, math.nan)
+    axle_offsets: np.ndarray | None = None  # m behind the first axle
+    t_first_entry: float = math.nan  # s, the first axle at x = 0
+    time_of_max: float = math.nan  # s, same clock as the samples
+    force_sd: float = math.nan  # N, the dynamic-force level chosen for the crossing
+    residual_rms: float = math.nan  # strain, RMS of the measured minus fitted strains
+    # for display: filter steps, the fitted strains, and the moment along the span
+    times: np.ndarray | None = None  # (n_t,) s
+    fitted_strain: np.ndarray | None = None  # (n_t, n_gauges)
+    sections: np.ndarray | None = None  # (n_x,) m
+    envelope: np.ndarray | None = None  # (n_x,) max_t M(x, t), N m
+    moment_at_max: np.ndarray | None = None  # (n_x,) M(x, t of the maximum), N m
 
     @property
     def safety_coefficient(self) -> float:
         return self.fdaf / self.daf
+
+    def interval(self, name: str, z: float = 1.959964) -> tuple[float, float]:
+        """The central interval of ``name`` (daf, fdaf, safety_coefficient, gross_weight) of
+        the given normal quantile (95 % by default)."""
+        sd = {"daf": self.daf_sd, "fdaf": self.fdaf_sd, "safety_coefficient": self.safety_sd,
+              "gross_weight": self.gross_weight_sd}[name]
+        v = getattr(self, name)
+        return v - z * sd, v + z * sd
+
+    def axle_positions(self, t_s) -> np.ndarray:
+        """x of every axle at times ``t_s`` (n,) -> (n, n_axles), m."""
+        t = np.asarray(t_s, float)
+        return self.speed * (t[..., None] - self.t_first_entry) - self.axle_offsets
 
 
 def group_axles(entry_s: np.ndarray, exit_s: np.ndarray, max_gap_s: float = 1.0):
@@ -78,7 +122,8 @@ def axle_geometry(entry_s: np.ndarray, exit_s: np.ndarray, span: float):
 
 def estimate_crossing(model: EstimatorModel, t_s: np.ndarray, strain: np.ndarray,
                       entry_s: np.ndarray, exit_s: np.ndarray, noise_sd: float,
-                      decimate: int = 4, section_spacing: float = 0.05) -> CrossingEstimate:
+                      decimate: int = 4, section_spacing: float = 0.05,
+                      display_spacing: float = 0.5) -> CrossingEstimate:
     """Estimate one crossing.
 
     Parameters
@@ -94,12 +139,21 @@ def estimate_crossing(model: EstimatorModel, t_s: np.ndarray, strain: np.ndarray
         Standard deviation of the strain noise per sample (plain ratio).
     decimate : int
         Samples averaged per filter step (NaN-aware).
+    section_spacing : float
+        Section grid of the maximum search, m.
+    display_spacing : float
+        Section grid of the returned envelope and moment line, m.
     """
     b = model.beam
     L = b.span
     speed, offs = axle_geometry(entry_s, exit_s, L)
+    if strain.ndim != 2 or strain.shape[1] != len(model.gauge_x):
+        raise ConfigError(f"strain: shape {strain.shape}, expected (samples, "
+                          f"{len(model.gauge_x)} gauges)")
     k = max(1, int(decimate))
     n = (strain.shape[0] // k) * k
+    if n < 2 * k:
+        raise ConfigError(f"strain: {strain.shape[0]} samples, need at least {2 * k}")
     y = strain[:n].reshape(n // k, k, -1)
     fin = np.isfinite(y)
     cnt = fin.sum(axis=1)
@@ -108,58 +162,141 @@ def estimate_crossing(model: EstimatorModel, t_s: np.ndarray, strain: np.ndarray
     dt = float(tm[1] - tm[0])
     na, N = offs.size, model.modes
     dim = 2 * N + 2 * na
-    kf = KalmanFilter(dim_x=dim, dim_z=ym.shape[1])
-    kf.x = np.zeros((dim, 1))
-    kf.x[2 * N:2 * N + na, 0] = model.load_prior[0]
+    ip = slice(2 * N, 2 * N + na)  # static loads
+    x0 = np.zeros((dim, 1))
+    x0[ip, 0] = model.load_prior[0]
     P0 = np.zeros(dim)
     P0[:N] = (1e-3) ** 2
     P0[N:2 * N] = (1e-2) ** 2
-    P0[2 * N:2 * N + na] = model.load_prior[1] ** 2
-    P0[2 * N + na:] = model.force_sd ** 2
-    kf.P = np.diag(P0)
+    P0[ip] = model.load_prior[1] ** 2
+    t_first = float(entry_s[0])
+    pos = speed * (tm[:, None] - t_first) - offs  # (n_t, na) axle positions at the steps
+    # Fs[k] leads from step k to k + 1 (axles at mid-step), as the smoother expects
     pg = model.modal_block(dt)
-    x_first = entry_s[0]
-    Xs, Ps, Fs, Qs = [], [], [], []
-    big = 1e12
-    for step in range(ym.shape[0]):
-        pos_mid = speed * (tm[step] - 0.5 * dt - x_first) - offs
-        F, Q = transition(model, dt, pos_mid, pg)
-        kf.F, kf.Q = F, Q
-        if step:
-            kf.predict()
-        pos = speed * (tm[step] - x_first) - offs
-        H = measurement_matrix(model, pos)
-        ok = cnt[step] > 0
-        r = np.where(ok, noise_sd**2 / np.maximum(cnt[step], 1), big * noise_sd**2)
-        z = np.where(ok, ym[step], 0.0)
-        kf.update(z[:, None], R=np.diag(r), H=H)
-        Xs.append(kf.x.copy())
-        Ps.append(kf.P.copy())
-        Fs.append(F)
-        Qs.append(Q)
-    Xs, Ps, Fs, Qs = map(np.array, (Xs, Ps, Fs, Qs))
-    # the transition stored with step k leads from k-1 to k; the smoother wants k to k+1
-    Fs = np.concatenate([Fs[1:], Fs[-1:]])
-    Qs = np.concatenate([Qs[1:], Qs[-1:]])
-    xs_, Ps_, _, _ = kf.rts_smoother(Xs, Ps, Fs, Qs)
-    X = xs_[:, :, 0]
+    Fs, _ = transition(model, dt, pos + 0.5 * speed * dt, pg)
+    Hs = measurement_matrix(model, pos)
+    # a missing gauge (no finite sample in a block) carries no information: huge variance
+    r = np.where(cnt > 0, noise_sd**2 / np.maximum(cnt, 1), 1e12 * noise_sd**2)
+    Rs = r[:, :, None] * np.eye(r.shape[1])
+    zs = np.where(cnt > 0, ym, 0.0)[:, :, None]
+    # Until the front axle reaches the span the dynamic forces touch nothing (their rows of
+    # F and H are zero) and stay at their stationary prior, so the steps before entry are
+    # filtered once and shared by every candidate force level.
+    fb = slice(2 * N + na, dim)
+    k0 = int(np.searchsorted(pos[:, 0] + 0.5 * speed * dt, 0.0))
+    k0 = min(max(k0, 1), zs.shape[0] - 1)
+    P0[fb] = model.force_sd[0] ** 2
+    _, Q = transition(model, dt, pos[:1], pg, force_sd=model.force_sd[0])
+    Qs0 = np.broadcast_to(Q, (k0,) + Q.shape)
+    pre = batch_filter(x0, np.diag(P0), zs[:k0], Fs[:k0], Qs0, Hs[:k0], Rs[:k0],
+                       update_first=True)
+    x_in, P_in = pre[2][-1], pre[3][-1].copy()
+    best_ll = -np.inf
+    for fsd in model.force_sd:
+        P_in[fb, fb] = np.eye(na) * fsd**2
+        _, Q = transition(model, dt, pos[:1], pg, force_sd=fsd)
+        Q_all = np.broadcast_to(Q, Fs.shape)
+        out = batch_filter(x_in, P_in, zs[k0:], Fs[k0:], Q_all[k0:], Hs[k0:], Rs[k0:],
+                           update_first=True)
+        Xp = np.concatenate([x_in[None], out[2][:-1]])
+        Pp = np.concatenate([P_in[None], out[3][:-1]])
+        ll = _log_likelihood(zs[k0:], Hs[k0:], Rs[k0:], Xp, Pp)
+        if ll > best_ll:
+            best_ll, Qs, force_sd = ll, Q_all, fsd
+            Pf_pre = pre[1].copy()
+            Pf_pre[:, fb, fb] = np.eye(na) * fsd**2
+            Xf = np.concatenate([pre[0], out[0]])
+            Pf = np.concatenate([Pf_pre, out[1]])
+    Xs, Ps, Ks, _ = rts_smoother(Xf, Pf, Fs, Qs)
+    X = Xs[:, :, 0]
     q, qd = X[:, :N], X[:, N:2 * N]
-    P_hat = X[-1, 2 * N:2 * N + na]
-    forces = X[:, 2 * N:2 * N + na] + X[:, 2 * N + na:]
+    P_hat = X[-1, ip]
+    forces = X[:, ip] + X[:, 2 * N + na:]
     w = model.omega
-    pos0 = speed * (tm[0] - x_first) - offs
-    phi = np.array([_shapes(pos0 + speed * dt * s, L, N) for s in range(X.shape[0])])
+    phi = _shapes(pos, L, N)  # (n_t, na, N)
     qdd = (-2 * b.damping * w * qd - w**2 * q
            + (2.0 / (b.mass_per_length * L)) * np.einsum("tij,ti->tj", phi, forces))
     xs = section_grid(L, section_spacing)
-    best, g, _, mid, _ = field_maximum(xs, L, model.kappa, pos0, speed, dt,
-                                       np.maximum(forces, 0.0), qdd)
-    env, _ = static_envelope(xs, P_hat, offs, L)
-    ref = float(env[(len(xs) - 1) // 2])
-    kmax = int(np.argmax(env))
-    cov = Ps_[-1][2 * N:2 * N + na, 2 * N:2 * N + na]
+    best, g, t_best, mid, t_mid = field_maximum(xs, L, model.kappa, pos[0], speed, dt,
+                                                np.maximum(forces, 0.0), qdd)
+    env, gov = static_envelope(xs, P_hat, offs, L)
+    i_mid = (len(xs) - 1) // 2
+    ref = float(env[i_mid])
+    # -- uncertainty: delta method on the smoothed Gaussian (linear in the state at the
+    # instants of the two maxima; the static reference is linear in the static loads for the
+    # governing axle over mid-span)
+    n1 = min(int(round(t_best / dt)), X.shape[0] - 1)
+    n2 = min(int(round(t_mid / dt)), X.shape[0] - 1)
+    h1 = moment_rows(model, xs[g:g + 1], pos[n1])[0]
+    h2 = moment_rows(model, xs[i_mid:i_mid + 1], pos[n2])[0]
+    xk = L / 2 + offs[gov[i_mid]] - offs
+    h_ref = np.zeros(dim)
+    h_ref[ip] = influence_line(np.array([L / 2]), xk, L)[:, 0]
+    C12 = _cross_covariance(Ps, Ks, n1, n2)
+
+    def sd(g1, g2):
+        v = g1 @ Ps[n1] @ g1 + g2 @ Ps[n2] @ g2 + 2 * g1 @ C12 @ g2
+        return math.sqrt(max(float(v), 0.0))
+
+    zero = np.zeros(dim)
+    k_f, k_d, k_s, k_w = model.sd_scale
+    fdaf_sd = k_f * sd(h1 / ref - best / ref**2 * h_ref, zero)
+    daf_sd = k_d * sd(zero, h2 / ref - mid / ref**2 * h_ref)
+    safety_sd = k_s * sd(h1 / mid, -best / mid**2 * h2)
+    cov = Ps[-1][ip, ip] * k_w**2
+    # -- the field for display and the COP interval
+    xd = section_grid(L, display_spacing)
+    Md = _moment_field(xd, model, forces, pos, qdd)
+    M1 = h1.size and float(np.sqrt(max(h1 @ Ps[n1] @ h1, 0.0)))
+    near = np.abs(xs - xs[g]) <= 4.0
+    env_near = _moment_field(xs[near], model, forces, pos, qdd).max(axis=0)
+    inside = xs[near][env_near >= best - 1.959964 * M1]
+    cop_lo = float(min(inside.min(), xs[g]))
+    cop_hi = float(max(inside.max(), xs[g]))
+    # FDAF/DAF near 1 is where linearizing a maximum fails: the estimate puts the peak near
+    # mid-span while the truth may peak anywhere in the COP interval. So the coefficient's sd
+    # is at least that of M(x_end, t*) - M(x*, t*) for either end x_end of the interval.
+    for x_end in (cop_lo, cop_hi):
+        h_end = moment_rows(model, np.array([x_end]), pos[n1])[0]
+        safety_sd = max(safety_sd, k_s * sd((h_end - h1) / mid, zero))
+    fit = np.einsum("tgd,td->tg", Hs, X)
     return CrossingEstimate(
         daf=mid / ref, fdaf=best / ref, cop=float(xs[g]), static_loads=P_hat,
         gross_weight=float(P_hat.sum()), gross_weight_sd=float(math.sqrt(max(cov.sum(), 0.0))),
         speed=speed, max_total=best, max_total_mid=mid, static_max_mid=ref,
-        static_cop=float(xs[kmax]))
+        static_cop=float(xs[int(np.argmax(env))]), daf_sd=daf_sd, fdaf_sd=fdaf_sd,
+        safety_sd=safety_sd,
+        cop_interval=(cop_lo, cop_hi),
+        axle_offsets=offs, t_first_entry=t_first, time_of_max=float(tm[0] + t_best),
+        force_sd=force_sd, residual_rms=float(np.sqrt(np.mean((ym - fit)[cnt > 0] ** 2))),
+        times=tm, fitted_strain=fit, sections=xd,
+        envelope=Md.max(axis=0), moment_at_max=Md[n1])
+
+
+def _log_likelihood(zs, Hs, Rs, Xp, Pp) -> float:
+    """log p(z_0..z_n | earlier data) of a filter run, from the predictions Xp[k], Pp[k] of
+    step k (up to a constant)."""
+    H = Hs
+    v = zs[:, :, 0] - np.einsum("tgd,td->tg", H, Xp[:, :, 0])
+    S = H @ Pp @ np.swapaxes(H, 1, 2) + Rs
+    _, logdet = np.linalg.slogdet(S)
+    return float(-0.5 * (np.einsum("tg,tg->", v, np.linalg.solve(S, v[..., None])[..., 0])
+                         + logdet.sum()))
+
+
+def _cross_covariance(Ps, Ks, n1, n2):
+    """Cov(s_n1, s_n2 | all data) of the RTS smoother: C_n1 ... C_{n2-1} P_n2 for n1 <= n2,
+    C the smoother gains (the lag-k smoothed cross-covariance of the Gauss-Markov chain)."""
+    if n1 > n2:
+        return _cross_covariance(Ps, Ks, n2, n1).T
+    A = Ps[n2]
+    for k in range(n2 - 1, n1 - 1, -1):
+        A = Ks[k] @ A
+    return A
+
+
+def _moment_field(xs, model: EstimatorModel, forces, pos, qdd):
+    """M(x, t) (n_t, n_x) from forces, positions and modal accelerations (Eqs. 14-16)."""
+    S = np.sin(np.outer(xs, np.arange(1, model.modes + 1)) * math.pi / model.beam.span)
+    return (static_moment(xs, np.maximum(forces, 0.0), pos, model.beam.span)
+            - (qdd * model.kappa) @ S.T)

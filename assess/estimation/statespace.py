@@ -30,7 +30,7 @@ from scipy.linalg import expm
 from assess.model.beam import Beam
 from assess.model.moment import influence_line
 
-__all__ = ["EstimatorModel", "measurement_matrix", "transition"]
+__all__ = ["EstimatorModel", "measurement_matrix", "moment_rows", "transition"]
 
 
 @dataclass(frozen=True)
@@ -48,12 +48,23 @@ class EstimatorModel:
         N, modes in the state.
     force_tau : float
         Correlation time of the dynamic axle forces, s.
-    force_sd : float
-        Standard deviation of a dynamic axle force, N.
+    force_sd : tuple of float
+        Candidate standard deviations of a dynamic axle force, N: each crossing uses the one
+        under which its strains are most likely (a maximum-likelihood choice of the process
+        noise, so that the stated uncertainty follows the road and the truck).
     load_prior : (mean, sd)
         Prior of each static axle load, N.
     mode_q : float
         Process noise on the modal rates (model error), m/s per sqrt(s).
+    sd_scale : (fdaf, daf, safety, gross weight)
+        Factors on the standard deviations the smoother's covariance gives. The state-space
+        model treats each axle's dynamic force as an independent Gauss-Markov process, which
+        overstates how much of it can hide in the static loads (real dynamic forces follow
+        the truck's few modes and largely average out over a crossing), so the raw
+        covariance is conservative. The factors are the 95th percentile of |error| / sd over
+        crossings of four development seeds (5-8), classes A and B, 1 and 3 microstrain,
+        divided by 1.96 (``benchmarks/bench_accuracy.py --calibrate``); the coverage on
+        other seeds is what docs/ACCURACY.md reports.
     """
 
     beam: Beam
@@ -61,9 +72,10 @@ class EstimatorModel:
     depth: float
     modes: int = 4
     force_tau: float = 0.1
-    force_sd: float = 15e3
+    force_sd: tuple[float, ...] = (3e3, 6e3, 12e3)
     load_prior: tuple[float, float] = (80e3, 60e3)
     mode_q: float = 1e-4
+    sd_scale: tuple[float, float, float, float] = (0.51, 0.403, 1.343, 0.28)
 
     @property
     def omega(self) -> np.ndarray:
@@ -89,50 +101,71 @@ class EstimatorModel:
 
 
 def _shapes(x: np.ndarray, L: float, N: int) -> np.ndarray:
-    """phi[i, j] = eps_i sin((j+1) pi x_i / L) for axle positions x (n,)."""
+    """phi[..., i, j] = sin((j+1) pi x_i / L) for axle positions x (..., n), 0 off the span."""
+    x = np.asarray(x, float)
     on = (x >= 0.0) & (x <= L)
-    return np.where(on[:, None], np.sin(np.outer(x, np.arange(1, N + 1)) * math.pi / L), 0.0)
+    return np.where(on[..., None], np.sin(x[..., None] * (np.arange(1, N + 1) * math.pi / L)),
+                    0.0)
+
+
+def moment_rows(m: EstimatorModel, x: np.ndarray, axle_x: np.ndarray) -> np.ndarray:
+    """M(x, t) = rows @ s: moment at sections ``x`` (n_x,) from the state, N m per unit state.
+
+    ``axle_x`` holds the axle positions, shape (..., n_axles); the result has shape
+    (..., n_x, 2N + 2 n_axles). Eqs. 14-16 split as in the module docstring.
+    """
+    b, N = m.beam, m.modes
+    L = b.span
+    x = np.asarray(x, float)
+    axle_x = np.asarray(axle_x, float)
+    na = axle_x.shape[-1]
+    S = np.sin(np.outer(x, np.arange(1, N + 1)) * math.pi / L)  # (n_x, N)
+    w = m.omega
+    j = np.arange(1, N + 1)
+    rows = np.zeros(axle_x.shape[:-1] + (x.size, 2 * N + 2 * na))
+    rows[..., :N] = S * m.kappa * w**2
+    rows[..., N:2 * N] = S * m.kappa * 2 * b.damping * w
+    G = np.swapaxes(influence_line(x, axle_x, L), -1, -2)  # (..., n_x, na)
+    GN = np.einsum("xj,...ij->...xi", S * (2 * L / (math.pi**2 * j**2)), _shapes(axle_x, L, N))
+    C = G - GN
+    rows[..., 2 * N:2 * N + na] = C
+    rows[..., 2 * N + na:] = C
+    return rows
 
 
 def measurement_matrix(m: EstimatorModel, axle_x: np.ndarray) -> np.ndarray:
-    """H (n_gauges, 2N + 2n): strain at the gauges from the state, axles at ``axle_x``."""
-    b, N = m.beam, m.modes
-    L = b.span
-    xg = np.asarray(m.gauge_x)
-    na = axle_x.size
-    scale = m.depth / b.flexural_rigidity
-    S = np.sin(np.outer(xg, np.arange(1, N + 1)) * math.pi / L)  # (g, N)
-    w = m.omega
-    H = np.zeros((xg.size, 2 * N + 2 * na))
-    H[:, :N] = scale * S * m.kappa * w**2
-    H[:, N:2 * N] = scale * S * m.kappa * 2 * b.damping * w
-    G = influence_line(xg, axle_x, L)  # (na, g)
-    j = np.arange(1, N + 1)
-    GN = (S * (2 * L / (math.pi**2 * j**2))) @ _shapes(axle_x, L, N).T  # (g, na)
-    C = scale * (G.T - GN)
-    H[:, 2 * N:2 * N + na] = C
-    H[:, 2 * N + na:] = C
-    return H
+    """H (..., n_gauges, 2N + 2n): strain at the gauges from the state (eps = M z / E J)."""
+    return moment_rows(m, np.asarray(m.gauge_x), axle_x) * (m.depth / m.beam.flexural_rigidity)
 
 
-def transition(m: EstimatorModel, dt: float, axle_x_mid: np.ndarray, phi_gam=None):
-    """(F, Q) of one step of dt with the axles at ``axle_x_mid`` in the middle of the step."""
-    N, na = m.modes, axle_x_mid.size
+def transition(m: EstimatorModel, dt: float, axle_x_mid: np.ndarray, phi_gam=None,
+               force_sd: float | None = None):
+    """(F, Q) of one step of dt with the axles at ``axle_x_mid`` (..., n) in the middle of the
+    step: F has shape (..., dim, dim), Q (dim, dim) is the same for every step. ``force_sd``
+    (N) defaults to the model's first candidate."""
+    N = m.modes
+    axle_x_mid = np.asarray(axle_x_mid, float)
+    na = axle_x_mid.shape[-1]
+    lead = axle_x_mid.shape[:-1]
     Phi, Gam = phi_gam if phi_gam is not None else m.modal_block(dt)
     n = 2 * N + 2 * na
-    F = np.zeros((n, n))
-    for j in range(N):
-        F[[j, j, N + j, N + j], [j, N + j, j, N + j]] = Phi[j].ravel()
-    # modal force per unit axle force: 2/(mu L) phi_ij (Eq. 12)
-    B = (2.0 / (m.beam.mass_per_length * m.beam.span)) * _shapes(axle_x_mid, m.beam.span, N).T
-    F[:N, 2 * N:2 * N + na] = Gam[:, :1] * B
-    F[N:2 * N, 2 * N:2 * N + na] = Gam[:, 1:] * B
-    F[:N, 2 * N + na:] = Gam[:, :1] * B
-    F[N:2 * N, 2 * N + na:] = Gam[:, 1:] * B
-    F[2 * N:2 * N + na, 2 * N:2 * N + na] = np.eye(na)
+    F = np.zeros(lead + (n, n))
+    j = np.arange(N)
+    F[..., j, j] = Phi[:, 0, 0]
+    F[..., j, N + j] = Phi[:, 0, 1]
+    F[..., N + j, j] = Phi[:, 1, 0]
+    F[..., N + j, N + j] = Phi[:, 1, 1]
+    # modal force per unit axle force: 2/(mu L) phi_ij (Eq. 12), held over the step
+    B = (2.0 / (m.beam.mass_per_length * m.beam.span)) * np.swapaxes(
+        _shapes(axle_x_mid, m.beam.span, N), -1, -2)  # (..., N, na)
+    for blk in (slice(2 * N, 2 * N + na), slice(2 * N + na, n)):
+        F[..., :N, blk] = Gam[:, :1] * B
+        F[..., N:2 * N, blk] = Gam[:, 1:] * B
+    k = np.arange(na)
+    F[..., 2 * N + k, 2 * N + k] = 1.0
     a = math.exp(-dt / m.force_tau)
-    F[2 * N + na:, 2 * N + na:] = a * np.eye(na)
+    F[..., 2 * N + na + k, 2 * N + na + k] = a
     Q = np.zeros((n, n))
     Q[N:2 * N, N:2 * N] = np.eye(N) * m.mode_q**2 * dt
-    Q[2 * N + na:, 2 * N + na:] = np.eye(na) * m.force_sd**2 * (1 - a * a)
+    Q[2 * N + na:, 2 * N + na:] = np.eye(na) * (force_sd or m.force_sd[0])**2 * (1 - a * a)
     return F, Q

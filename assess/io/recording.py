@@ -68,6 +68,18 @@ class Recorder:
         if now - self._last_flush >= self.flush_s:
             self.flush()
 
+    def write_raw(self, topic: str, data: bytes, log_time_ns: int) -> None:
+        """A message kept as it came (no schema): what could not be decoded is still kept."""
+        if topic not in self._channels:
+            self._channels[topic] = self._w.register_channel(topic, "application/octet-stream",
+                                                             0)
+            self._seq[topic] = 0
+        self._seq[topic] += 1
+        self._w.add_message(self._channels[topic], log_time=int(log_time_ns),
+                            publish_time=int(log_time_ns), data=data,
+                            sequence=self._seq[topic])
+        self.messages += 1
+
     def flush(self) -> None:
         self._w.flush()  # ends the chunk: readable after a crash
         self._fh.flush()

@@ -17,6 +17,8 @@ AxleEvent     one axle passing one detector
 Truth         simulated ground truth of one crossing (only from simulated bridges)
 Status        health and counters of a process
 BridgeMeta    the bridge, the gauge layout and the units (answered by the meta queryable)
+Assessment    one crossing's estimates with their standard deviations, and the running
+              characteristic values over the crossings so far (from the assessment node)
 """
 
 from __future__ import annotations
@@ -70,6 +72,23 @@ _MESSAGES = {
                    ("strain_unit", "str", False), ("detector_x_m", "f64", True),
                    ("detector_names", "str", True), ("source", "str", False),
                    ("gauge_factor", "f64", False)],
+    "Assessment": [("version", "u32", False), ("bridge", "str", False),
+                   ("crossing", "u64", False), ("t_first_entry_ns", "i64", False),
+                   ("t_last_exit_ns", "i64", False), ("t_max_ns", "i64", False),
+                   ("detection", "str", False), ("speed_ms", "f64", False),
+                   ("axle_offsets_m", "f64", True), ("axle_loads_N", "f64", True),
+                   ("gvw_N", "f64", False), ("gvw_sd_N", "f64", False),
+                   ("daf", "f64", False), ("daf_sd", "f64", False),
+                   ("fdaf", "f64", False), ("fdaf_sd", "f64", False),
+                   ("cop_m", "f64", False), ("cop_low_m", "f64", False),
+                   ("cop_high_m", "f64", False), ("safety_coefficient", "f64", False),
+                   ("safety_sd", "f64", False), ("static_cop_m", "f64", False),
+                   ("max_total_Nm", "f64", False), ("static_max_mid_Nm", "f64", False),
+                   ("force_sd_N", "f64", False), ("residual_rms", "f64", False),
+                   ("characteristic_names", "str", True),
+                   ("characteristic_values", "f64", True),
+                   ("characteristic_low", "f64", True),
+                   ("characteristic_high", "f64", True)],
 }
 
 

@@ -1,0 +1,140 @@
+"""Crossings, speed and axle spacing from the strains alone (no axle detector).
+
+When a bridge has no axle detectors, the gauges themselves tell when a vehicle is on the span
+and where its axles are (free-of-axle-detector bridge weigh-in-motion):
+
+1. :func:`find_events` - a vehicle is on the bridge while the gauges' mean strain, smoothed
+   over 0.1 s, exceeds a threshold; events closer than ``merge_s`` are one.
+2. :func:`identify_axles` - at a trial speed v, a load density p(tau) over the instants tau
+   at which load enters the span gives the static strains
+   eps_g(t) = z / (E J) sum_m p_m G(x_g, v (t - tau_m)) (Eq. 15 with the gauge relation),
+   linear in p >= 0: a non-negative least-squares fit (scipy.optimize.nnls). The speed is the
+   one of least residual (a coarse scan, then a bounded scalar search), and the axles are the
+   clusters of the fitted density: their entry times, and exits one transit L / v later.
+
+The result has the axle detectors' form (entry and exit times), so the same crossing
+estimator (:func:`assess.estimation.estimate_crossing`) follows.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.ndimage import uniform_filter1d
+from scipy.optimize import minimize_scalar, nnls
+
+from assess.errors import ConfigError
+from assess.model.moment import influence_line
+
+__all__ = ["AxleFit", "find_events", "identify_axles"]
+
+
+def find_events(t_s: np.ndarray, strain: np.ndarray, threshold: float,
+                smooth_s: float = 0.1, merge_s: float = 0.5) -> list[tuple[float, float]]:
+    """(start, end) times, s, while the smoothed mean strain exceeds ``threshold`` (ratio)."""
+    t_s = np.asarray(t_s, float)
+    if t_s.size < 2:
+        return []
+    fs = 1.0 / float(np.median(np.diff(t_s)))
+    m = np.nanmean(np.where(np.isfinite(strain), strain, np.nan), axis=1) \
+        if np.isfinite(strain).any() else np.zeros(t_s.size)
+    m = np.nan_to_num(m)
+    s = uniform_filter1d(m, max(1, int(round(smooth_s * fs))))
+    on = s > threshold
+    edges = np.flatnonzero(np.diff(on.astype(np.int8)))
+    starts = list(edges[~on[edges]] + 1) if edges.size else []
+    ends = list(edges[on[edges]]) if edges.size else []
+    if on[0]:
+        starts.insert(0, 0)
+    if on[-1]:
+        ends.append(t_s.size - 1)
+    events: list[list[float]] = []
+    for a, b in zip(starts, ends, strict=True):
+        if events and t_s[a] - events[-1][1] < merge_s:
+            events[-1][1] = float(t_s[b])
+        else:
+            events.append([float(t_s[a]), float(t_s[b])])
+    return [(a, b) for a, b in events]
+
+
+class AxleFit:
+    """The result of :func:`identify_axles`: speed m/s, entry and exit times s, loads N, and
+    the relative RMS residual of the static fit."""
+
+    def __init__(self, speed, entry_s, exit_s, loads, residual):
+        self.speed, self.entry_s, self.exit_s = speed, entry_s, exit_s
+        self.loads, self.residual = loads, residual
+
+    def __repr__(self) -> str:
+        return (f"AxleFit(speed={self.speed:.2f} m/s, axles={self.entry_s.size}, "
+                f"loads={np.round(self.loads / 1e3, 1).tolist()} kN)")
+
+
+def identify_axles(t_s: np.ndarray, strain: np.ndarray, gauge_x, depth: float, span: float,
+                   flexural_rigidity: float, event: tuple[float, float],
+                   speed_range=(8.0, 45.0), rate_hz: float = 100.0, tau_step_s: float = 0.01,
+                   min_share: float = 0.04, cluster_gap_s: float = 0.025) -> AxleFit:
+    """Speed and axles of the vehicle of one event (see the module docstring).
+
+    Parameters
+    ----------
+    t_s, strain : the record around the event, (n,) s and (n, n_gauges) ratio, NaN missing.
+    gauge_x, depth : gauge sections (m) and their depth below the neutral axis (m).
+    span, flexural_rigidity : the beam, m and N m^2.
+    event : (start, end) from :func:`find_events`, s.
+    speed_range : (low, high) speeds searched, m/s.
+    rate_hz : rate the strains are averaged to for the fit, Hz.
+    tau_step_s : spacing of the load-entry instants, s.
+    min_share : clusters carrying less than this share of the total load are dropped.
+    cluster_gap_s : entry instants further apart than this belong to different axles, s.
+    """
+    lo, hi = speed_range
+    if not 0 < lo < hi:
+        raise ConfigError(f"speed range = {speed_range!r} m/s: need 0 < low < high")
+    xg = np.asarray(gauge_x, float)
+    t_s = np.asarray(t_s, float)
+    fs = 1.0 / float(np.median(np.diff(t_s)))
+    k = max(1, int(round(fs / rate_hz)))
+    n = (t_s.size // k) * k
+    y = strain[:n].reshape(n // k, k, -1)
+    fin = np.isfinite(y)
+    ym = np.where(fin, y, 0.0).sum(axis=1) / np.maximum(fin.sum(axis=1), 1)
+    ok = fin.any(axis=1)
+    tm = t_s[:n].reshape(n // k, k).mean(axis=1)
+    sel = (tm >= event[0] - span / lo) & (tm <= event[1] + span / lo)
+    tm, ym, ok = tm[sel], ym[sel], ok[sel]
+    scale = depth / flexural_rigidity
+    rows = ok.ravel()
+    b = ym.ravel()[rows]
+    norm = float(np.linalg.norm(b)) or 1.0
+
+    def fit(v):
+        tau = np.arange(event[0] - span / v - 0.2, event[1] + 0.2, tau_step_s)
+        pos = v * (tm[:, None] - tau[None, :])  # (n_t, n_tau)
+        G = influence_line(xg, pos, span)  # (n_t, n_tau, n_g)
+        A = (scale * np.swapaxes(G, 1, 2)).reshape(-1, tau.size)[rows]
+        p, res = nnls(A, b, maxiter=20 * tau.size)
+        return tau, p, res / norm
+
+    scan = np.linspace(lo, hi, 16)
+    r = [fit(v)[2] for v in scan]
+    i = int(np.argmin(r))
+    a, c = scan[max(i - 1, 0)], scan[min(i + 1, scan.size - 1)]
+    v = float(minimize_scalar(lambda v: fit(v)[2], bounds=(a, c), method="bounded",
+                              options={"xatol": 0.02}).x)
+    tau, p, res = fit(v)
+    # clusters of the load density: the axles (entry instants and loads)
+    nz = np.flatnonzero(p > 0)
+    groups, cur = [], [nz[0]] if nz.size else []
+    for j in nz[1:]:
+        if tau[j] - tau[cur[-1]] > cluster_gap_s:
+            groups.append(cur)
+            cur = [j]
+        else:
+            cur.append(j)
+    if cur:
+        groups.append(cur)
+    loads = np.array([p[gr].sum() for gr in groups])
+    ent = np.array([np.average(tau[gr], weights=p[gr]) for gr in groups])
+    keep = loads >= min_share * loads.sum() if loads.size else np.zeros(0, bool)
+    ent, loads = ent[keep], loads[keep]
+    return AxleFit(v, ent, ent + span / v, loads, float(res))

@@ -1,0 +1,231 @@
+"""The assessment of a live stream, crossing by crossing (pure: no network, no files).
+
+:class:`OnlineAssessor` holds the running state of one bridge's assessment: a buffer of the
+recent strain samples, the axle passages not yet assigned to a crossing, and the crossings
+assessed so far. Frames and axle events go in as they arrive; a crossing is assessed as soon
+as its last axle has left the span and ``post_s`` more seconds of strain are in. Its result
+depends only on the samples and passages inside the crossing's window, never on the order in
+which the two streams happened to interleave, so a recording replayed offline gives the same
+assessment as the live run.
+
+Gaps in the strain record (lost frames) become NaN samples, which the filter treats as
+missing; a frame that starts before the buffer's end (a restarted sensor or a clock jump)
+starts a new record. Without axle detectors (``detectors=False``) crossings are found in the
+strains themselves (:mod:`assess.estimation.detection`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from assess.errors import ConfigError
+from assess.estimation.characteristic import Characteristic, characteristic_values
+from assess.estimation.crossing import CrossingEstimate, estimate_crossing
+from assess.estimation.detection import find_events, identify_axles
+from assess.estimation.statespace import EstimatorModel
+
+__all__ = ["CrossingResult", "OnlineAssessor"]
+
+
+@dataclass(frozen=True, eq=False)
+class CrossingResult:
+    """One assessed crossing: its number, how it was found, the estimate."""
+
+    crossing: int
+    detection: str  # 'detectors' | 'strain'
+    entry_s: np.ndarray
+    exit_s: np.ndarray
+    estimate: CrossingEstimate
+    characteristic: dict[str, Characteristic] = field(default_factory=dict)
+
+
+class OnlineAssessor:
+    """Running assessment of one bridge (module docstring).
+
+    Parameters
+    ----------
+    model : EstimatorModel
+    sample_rate : float
+        Gauge sample rate, Hz.
+    noise_sd : float
+        Strain noise per sample (plain ratio).
+    detectors : bool
+        Axle detectors at x = 0 and x = L report every axle; otherwise crossings are found
+        in the strains.
+    pre_s, post_s : float
+        Strain kept before the first axle enters and after the last one leaves, s.
+    max_gap_s : float
+        Entry passages further apart than this belong to different vehicles, s.
+    buffer_s : float
+        Longest strain record kept, s.
+    """
+
+    def __init__(self, model: EstimatorModel, sample_rate: float, noise_sd: float,
+                 detectors: bool = True, pre_s: float = 1.0, post_s: float = 0.1,
+                 max_gap_s: float = 1.0, buffer_s: float = 120.0):
+        if not (sample_rate > 0 and math.isfinite(sample_rate)):
+            raise ConfigError(f"sample rate = {sample_rate!r} Hz: must be positive")
+        if not noise_sd > 0:
+            raise ConfigError(f"noise = {noise_sd!r} (strain): must be positive")
+        self.model, self.fs, self.noise_sd = model, float(sample_rate), float(noise_sd)
+        self.detectors, self.pre_s, self.post_s = detectors, pre_s, post_s
+        self.max_gap_s, self.buffer_s = max_gap_s, buffer_s
+        self.n_gauges = len(model.gauge_x)
+        self.counters = {"frames": 0, "samples": 0, "missing_samples": 0, "restarts": 0,
+                         "crossings": 0, "failed_crossings": 0, "late_axles": 0}
+        self.results: list[CrossingResult] = []
+        self._reset_record()
+        self._entries: list[float] = []
+        self._exits: list[float] = []
+        self._event_done_until = -math.inf
+        self._scanned_until = -math.inf
+
+    # -- input ---------------------------------------------------------------------------
+    def _reset_record(self) -> None:
+        self._t0 = None  # time of the buffer's first sample, s
+        self._chunks: list[np.ndarray] = []
+        self._y = np.zeros((0, self.n_gauges))
+        self._n = 0  # samples since _t0 (including those dropped from the front)
+        self._front = 0  # samples dropped from the front
+
+    @property
+    def end_s(self) -> float:
+        """Time of the sample after the last one received, s (-inf before any)."""
+        return -math.inf if self._t0 is None else self._t0 + self._n / self.fs
+
+    def add_strain(self, t0_s: float, strain: np.ndarray) -> list[CrossingResult]:
+        """A block of samples (n, n_gauges) whose first sample is at ``t0_s``."""
+        strain = np.asarray(strain, float)
+        if strain.ndim != 2 or strain.shape[1] != self.n_gauges:
+            raise ConfigError(f"strain block: shape {strain.shape}, expected (n, "
+                              f"{self.n_gauges})")
+        self.counters["frames"] += 1
+        self.counters["samples"] += strain.shape[0]
+        if self._t0 is None:
+            self._t0 = float(t0_s)
+        else:
+            k = int(round((t0_s - self._t0) * self.fs)) - self._n
+            if k < 0:  # the record went back in time: a restarted sensor
+                self.counters["restarts"] += 1
+                self._reset_record()
+                self._entries = [t for t in self._entries if t >= t0_s]
+                self._exits = [t for t in self._exits if t >= t0_s]
+                self._t0 = float(t0_s)
+            elif k > 0:  # lost frames: missing samples
+                self.counters["missing_samples"] += k
+                self._chunks.append(np.full((k, self.n_gauges), np.nan))
+                self._n += k
+        self._chunks.append(strain)
+        self._n += strain.shape[0]
+        return self.poll()
+
+    def add_axle(self, t_s: float, detector: str) -> list[CrossingResult]:
+        """One axle passing the ``entry`` (x = 0) or ``exit`` (x = L) detector at ``t_s``."""
+        if detector not in ("entry", "exit"):
+            raise ConfigError(f"axle detector = {detector!r}: allowed are entry and exit")
+        (self._entries if detector == "entry" else self._exits).append(float(t_s))
+        return self.poll()
+
+    # -- the record ----------------------------------------------------------------------
+    def _record(self):
+        if self._chunks:
+            self._y = np.vstack([self._y] + self._chunks)
+            self._chunks = []
+        # keep at most buffer_s of samples
+        extra = self._y.shape[0] - int(self.buffer_s * self.fs)
+        if extra > 0:
+            self._y = self._y[extra:]
+            self._front += extra
+        t = self._t0 + (self._front + np.arange(self._y.shape[0])) / self.fs
+        return t, self._y
+
+    def _window(self, t0: float, t1: float):
+        t, y = self._record()
+        sel = (t >= t0) & (t <= t1)
+        return t[sel], y[sel]
+
+    # -- crossings -----------------------------------------------------------------------
+    def poll(self) -> list[CrossingResult]:
+        """Assess every crossing whose data is complete."""
+        out = []
+        while True:
+            r = self._next_detected() if self.detectors else self._next_from_strain()
+            if r is None:
+                return out
+            out.append(r)
+
+    def _next_detected(self) -> CrossingResult | None:
+        ent = sorted(self._entries)
+        if not ent:
+            return None
+        k = 1
+        while k < len(ent) and ent[k] - ent[k - 1] <= self.max_gap_s:
+            k += 1
+        group = ent[:k]
+        exits = sorted(t for t in self._exits if t > group[0])
+        if len(exits) < len(group):
+            return None
+        ext = exits[: len(group)]
+        closed = k < len(ent) or self.end_s >= group[-1] + self.max_gap_s
+        if not closed or self.end_s < ext[-1] + self.post_s:
+            return None
+        for t in group:
+            self._entries.remove(t)
+        for t in ext:
+            self._exits.remove(t)
+        # stale exits (before this vehicle's first entry) can never be matched
+        self._exits = [t for t in self._exits if t > group[0]]
+        return self._assess(np.array(group), np.array(ext), "detectors")
+
+    def _next_from_strain(self) -> CrossingResult | None:
+        if self.end_s < self._scanned_until + 0.5:  # scan the record twice a second
+            return None
+        self._scanned_until = self.end_s
+        t, y = self._record()
+        keep = t > self._event_done_until - self.pre_s - self.model.beam.span / 8.0
+        t, y = t[keep], y[keep]
+        if t.size < 2:
+            return None
+        m = self.model
+        thr = max(5 * self.noise_sd / math.sqrt(self.n_gauges), 2e-6)
+        for ev in find_events(t, y, thr):
+            if ev[0] <= self._event_done_until:
+                continue
+            if ev[1] >= t[-1] - 1.0:  # may still be going on
+                return None
+            self._event_done_until = ev[1]
+            try:
+                f = identify_axles(t, y, m.gauge_x, m.depth, m.beam.span,
+                                   m.beam.flexural_rigidity, ev)
+            except (ValueError, np.linalg.LinAlgError):
+                self.counters["failed_crossings"] += 1
+                continue
+            if f.entry_s.size == 0:
+                self.counters["failed_crossings"] += 1
+                continue
+            return self._assess(f.entry_s, f.exit_s, "strain")
+        return None
+
+    def _assess(self, entry_s, exit_s, how) -> CrossingResult | None:
+        t, y = self._window(entry_s[0] - self.pre_s, exit_s[-1] + self.post_s)
+        try:
+            e = estimate_crossing(self.model, t, y, entry_s, exit_s, self.noise_sd)
+        except (ValueError, np.linalg.LinAlgError):
+            self.counters["failed_crossings"] += 1
+            return None
+        k = self.counters["crossings"]
+        self.counters["crossings"] += 1
+        prev = self.results
+        ch = {}
+        for name, vals in (("fdaf", [r.estimate.fdaf for r in prev] + [e.fdaf]),
+                           ("safety", [r.estimate.safety_coefficient for r in prev]
+                            + [e.safety_coefficient])):
+            for stat, c in characteristic_values(vals, resamples=500,
+                                                 rng=np.random.default_rng(k)).items():
+                ch[f"{name}.{stat}"] = c
+        r = CrossingResult(k, how, np.asarray(entry_s), np.asarray(exit_s), e, ch)
+        self.results.append(r)
+        return r

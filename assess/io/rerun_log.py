@@ -1,0 +1,142 @@
+"""The node's view in Rerun: gauge strains, the moment along the span, the COP, the axles, and
+the per-crossing factors as time series.
+
+Entities (timeline ``time``: the data's own clock, integer ns; ``crossing``: a sequence):
+
+    gauges/raw         measured strain of every gauge, µε (one series per gauge)
+    gauges/filtered    the filter's fitted strain over each crossing, µε
+    span/moment        M(x) at the instant of the crossing's maximum, kN m (a line)
+    span/envelope      max over the crossing of M(x, t), kN m (a line)
+    span/cop           the COP and the maximum, with its interval as a label
+    span/axles         the axles where they were at the maximum
+    span/gauges        the gauge sections (static)
+    crossing/daf, crossing/fdaf, crossing/safety_coefficient, crossing/gross_weight_kN
+    events             text log (restarts, bad frames, silent gauges)
+
+Logging uses ``send_columns`` for sample data (per-sample ``log`` calls cost about 0.1 ms
+each, too slow for 16 gauges at 1 kHz). Analytics are switched off before the first use.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["RerunLog", "analytics_off"]
+
+
+def analytics_off() -> None:
+    """Make sure Rerun's usage analytics are disabled on this machine (a per-user setting
+    that the Rerun CLI writes; there is no environment variable for it)."""
+    cfg = Path(os.environ.get("XDG_CONFIG_HOME", Path.home() / ".config")) / "rerun" \
+        / "analytics.json"
+    try:
+        if json.loads(cfg.read_text()).get("analytics_enabled") is False:
+            return
+    except (OSError, ValueError):
+        pass
+    subprocess.run([sys.executable, "-m", "rerun", "analytics", "disable"],
+                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=False,
+                   timeout=60)
+
+
+class RerunLog:
+    """One Rerun recording of a node's run (module docstring).
+
+    Parameters
+    ----------
+    path : path or None
+        The .rrd file to save to (None: no file).
+    spawn : bool
+        Also stream to a local viewer, started if needed.
+    serve : bool
+        Also serve a web viewer at http://<bind>:<web_port> (its gRPC proxy on
+        ``grpc_port``); both bound to ``bind``, 127.0.0.1 unless told otherwise.
+    """
+
+    def __init__(self, application: str, gauge_names, gauge_x, span: float, path=None,
+                 spawn: bool = False, serve: bool = False, bind: str = "127.0.0.1",
+                 grpc_port: int = 9876, web_port: int = 9090, recording_id: str | None = None):
+        analytics_off()
+        import rerun as rr
+
+        self.rr = rr
+        self.rec = rr.RecordingStream(application, recording_id=recording_id)
+        self.url = None
+        self.viewer: subprocess.Popen | None = None
+        sinks = [rr.FileSink(str(path))] if path is not None else []
+        if spawn or serve:
+            # the viewer from the CLI, so that its servers bind where we say (the SDK's own
+            # server sinks bind 0.0.0.0 by default)
+            cmd = [sys.executable, "-m", "rerun", "--bind", bind, "--port", str(grpc_port)]
+            if serve:
+                cmd += ["--serve-web", "--web-viewer-port", str(web_port)]
+            self.viewer = subprocess.Popen(cmd, stdout=subprocess.DEVNULL,
+                                           stderr=subprocess.DEVNULL)
+            self.url = f"rerun+http://{bind}:{grpc_port}/proxy"
+            sinks.append(rr.GrpcSink(self.url))
+        if sinks:
+            self.rec.set_sinks(*sinks)
+        self.names = list(gauge_names)
+        self.span = float(span)
+        r = self.rec
+        r.log("gauges/raw", rr.SeriesLines(names=self.names), static=True)
+        r.log("gauges/filtered", rr.SeriesLines(names=self.names), static=True)
+        r.log("span/gauges", rr.Points2D(np.column_stack([gauge_x, np.zeros(len(gauge_x))]),
+                                         labels=self.names, radii=0.15), static=True)
+        r.log("span/supports", rr.Points2D([[0.0, 0.0], [span, 0.0]], radii=0.3,
+                                           labels=["x = 0", "x = L"]), static=True)
+
+    def strain(self, t_ns: np.ndarray, strain: np.ndarray) -> None:
+        """A block of raw samples (n, n_gauges), plain strain."""
+        rr = self.rr
+        self.rec.send_columns(
+            "gauges/raw", indexes=[rr.TimeColumn("time", duration=np.asarray(t_ns, "int64")
+                                                 .astype("timedelta64[ns]"))],
+            columns=rr.Scalars.columns(scalars=np.asarray(strain, float) * 1e6))
+
+    def crossing(self, r, t_ns_of) -> None:
+        """One :class:`~assess.estimation.online.CrossingResult`; ``t_ns_of`` maps the
+        estimate's seconds to the data clock's integer ns."""
+        rr, rec, e = self.rr, self.rec, r.estimate
+        t = np.array([t_ns_of(v) for v in e.times], "int64").astype("timedelta64[ns]")
+        rec.send_columns("gauges/filtered", indexes=[rr.TimeColumn("time", duration=t)],
+                         columns=rr.Scalars.columns(scalars=e.fitted_strain * 1e6))
+        t_max = np.timedelta64(int(t_ns_of(e.time_of_max)), "ns")
+        rec.set_time("time", duration=t_max)
+        rec.set_time("crossing", sequence=r.crossing)
+        x = e.sections
+        rec.log("span/moment", rr.LineStrips2D([np.column_stack([x, e.moment_at_max / 1e3])],
+                                               labels=[f"M(x) at the maximum, crossing "
+                                                       f"{r.crossing}"]))
+        rec.log("span/envelope", rr.LineStrips2D([np.column_stack([x, e.envelope / 1e3])],
+                                                 labels=["envelope max_t M(x, t)"]))
+        lo, hi = e.cop_interval
+        rec.log("span/cop", rr.Points2D([[e.cop, e.max_total / 1e3]], radii=0.3,
+                                        labels=[f"COP {e.cop:.2f} m [{lo:.2f}, {hi:.2f}]"]))
+        ax = e.axle_positions(np.array([e.time_of_max]))[0]
+        on = (ax >= 0) & (ax <= self.span)
+        rec.log("span/axles", rr.Points2D(np.column_stack([ax[on], np.zeros(on.sum())]),
+                                          radii=0.2))
+        for name, v in (("daf", e.daf), ("fdaf", e.fdaf),
+                        ("safety_coefficient", e.safety_coefficient),
+                        ("gross_weight_kN", e.gross_weight / 1e3)):
+            rec.log(f"crossing/{name}", rr.Scalars(v))
+        rec.reset_time()
+
+    def event(self, t_ns: int | None, text: str, level: str = "WARN") -> None:
+        rr = self.rr
+        if t_ns is not None:
+            self.rec.set_time("time", duration=np.timedelta64(int(t_ns), "ns"))
+        self.rec.log("events", rr.TextLog(text, level=getattr(rr.TextLogLevel, level)))
+        self.rec.reset_time()
+
+    def close(self) -> None:
+        """Flush and close the recording (the viewer, if any, keeps running)."""
+        self.rec.flush()
+        self.rec.disconnect()

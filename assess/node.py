@@ -1,0 +1,401 @@
+"""The live assessment node: one bridge's gauge stream in, each crossing's assessment out.
+
+This is the one place that joins the network (Zenoh), the estimation, the recording (MCAP)
+and the view (Rerun). The node
+
+- subscribes to spanwise/<bridge>/strain, /axles, /truth and /status (truth and the sensors'
+  status are recorded, never read by the estimator);
+- feeds every frame and axle passage to an :class:`~assess.estimation.online.OnlineAssessor`,
+  which assesses each crossing as soon as its last axle has left the span;
+- publishes each crossing's Assessment on spanwise/<bridge>/assessment and its own Status
+  (frames in, frames rejected and lost, restarts, lag, filter health) every second on
+  spanwise/<bridge>/status, with a liveliness token spanwise/<bridge>/alive/node;
+- writes every input and output to an MCAP file, flushed at least every second;
+- logs strains, the moment along the span, the COP, the axles and the factors to Rerun.
+
+Zenoh's callbacks only put the payload on a queue; one worker thread (the caller of
+:meth:`AssessmentNode.run`) decodes, records, assesses and publishes, so a slow crossing
+never blocks the network threads. :func:`handle` is the node's whole per-message logic and
+runs the same offline (a replayed recording gives the same assessments).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import queue
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from assess.estimation.online import CrossingResult, OnlineAssessor
+from assess.wire import FrameCounters, WireError, decode, decode_strain, encode
+
+__all__ = ["AssessmentNode", "NodeCounters", "assessment_message", "handle"]
+
+log = logging.getLogger(__name__)
+
+STREAMS = ("strain", "axles", "truth", "status")
+
+
+@dataclass
+class NodeCounters:
+    """What the node has seen: frames by outcome, gaps, restarts, silent gauges."""
+
+    frames: FrameCounters = field(default_factory=FrameCounters)
+    frames_lost: int = 0  # by sequence-number gaps
+    restarts: int = 0  # the sensor's sequence went back
+    axle_events: int = 0
+    silent_gauges: int = 0  # gauges with no finite sample in the last frame
+    last_seq: int = 0
+
+    def as_status(self) -> dict[str, int]:
+        return {"frames_ok": self.frames["ok"], "frames_rejected": self.frames.rejected,
+                **{f"rejected_{k}": v for k, v in self.frames.items() if k != "ok"},
+                "frames_lost": self.frames_lost, "restarts": self.restarts,
+                "axle_events": self.axle_events, "silent_gauges": self.silent_gauges}
+
+
+def handle(assessor: OnlineAssessor, counters: NodeCounters, stream: str, data: bytes,
+           on_strain=None) -> list[CrossingResult]:
+    """One message of the bridge's streams through the assessment (pure: no I/O).
+
+    A frame that cannot be decoded, or of the wrong shape, is counted and skipped; a
+    sequence number that goes back is a restarted sensor, one that skips is lost frames.
+    """
+    if stream == "strain":
+        try:
+            b = decode_strain(data, assessor.n_gauges)
+        except WireError as exc:
+            counters.frames.reject(exc)
+            return []
+        counters.frames["ok"] += 1
+        if counters.last_seq and b.seq <= counters.last_seq:
+            counters.restarts += 1
+        elif counters.last_seq and b.seq > counters.last_seq + 1 + b.dropped_before:
+            counters.frames_lost += b.seq - counters.last_seq - 1
+        counters.last_seq = b.seq
+        silent = ~np.isfinite(b.strain).any(axis=0)
+        counters.silent_gauges = int(silent.sum())
+        if on_strain is not None:
+            on_strain(b)
+        return assessor.add_strain(b.t0_ns * 1e-9, b.strain)
+    if stream == "axles":
+        try:
+            m = decode("AxleEvent", data)
+        except WireError as exc:
+            counters.frames.reject(exc)
+            return []
+        counters.axle_events += 1
+        try:
+            return assessor.add_axle(m.t_ns * 1e-9, m.detector)
+        except ValueError:
+            counters.frames.reject(WireError("detector", f"detector {m.detector!r}"))
+            return []
+    return []
+
+
+def _ns(t_s: float) -> int:
+    return int(round(t_s * 1e9))
+
+
+def assessment_message(bridge: str, r: CrossingResult) -> bytes:
+    """The Assessment protobuf of one crossing (with the characteristic values so far)."""
+    e = r.estimate
+    ch = r.characteristic
+    return encode("Assessment", bridge=bridge, crossing=r.crossing,
+                  t_first_entry_ns=_ns(r.entry_s[0]), t_last_exit_ns=_ns(r.exit_s[-1]),
+                  t_max_ns=_ns(e.time_of_max), detection=r.detection, speed_ms=e.speed,
+                  axle_offsets_m=e.axle_offsets.tolist(), axle_loads_N=e.static_loads.tolist(),
+                  gvw_N=e.gross_weight, gvw_sd_N=e.gross_weight_sd, daf=e.daf, daf_sd=e.daf_sd,
+                  fdaf=e.fdaf, fdaf_sd=e.fdaf_sd, cop_m=e.cop, cop_low_m=e.cop_interval[0],
+                  cop_high_m=e.cop_interval[1], safety_coefficient=e.safety_coefficient,
+                  safety_sd=e.safety_sd, static_cop_m=e.static_cop, max_total_Nm=e.max_total,
+                  static_max_mid_Nm=e.static_max_mid, force_sd_N=e.force_sd,
+                  residual_rms=e.residual_rms, characteristic_names=list(ch),
+                  characteristic_values=[c.value for c in ch.values()],
+                  characteristic_low=[c.low for c in ch.values()],
+                  characteristic_high=[c.high for c in ch.values()])
+
+
+class AssessmentNode:
+    """The node of one bridge (module docstring).
+
+    Parameters
+    ----------
+    zenoh_config : zenoh.Config
+    bridge : str
+    assessor : OnlineAssessor
+    gauge_names : list of str
+    out_dir : path
+        Where node.mcap and node.rrd go.
+    rerun : bool
+        Log to Rerun (node.rrd, plus a viewer with ``spawn`` or ``serve``).
+    """
+
+    def __init__(self, zenoh_config, bridge: str, assessor: OnlineAssessor, gauge_names,
+                 out_dir, rerun: bool = True, spawn: bool = False, serve: bool = False,
+                 bind: str = "127.0.0.1", grpc_port: int = 9876, web_port: int = 9090,
+                 status_every_s: float = 1.0, on_result=None, on_event=None):
+        self.cfg, self.bridge, self.assessor = zenoh_config, bridge, assessor
+        self.out_dir = Path(out_dir)
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        self.mcap_path = self.out_dir / "node.mcap"
+        self.rrd_path = self.out_dir / "node.rrd" if rerun else None
+        self.gauge_names = list(gauge_names)
+        self.rerun_opts = dict(spawn=spawn, serve=serve, bind=bind, grpc_port=grpc_port,
+                               web_port=web_port)
+        self.status_every_s = status_every_s
+        self.on_result, self.on_event = on_result, on_event
+        self.counters = NodeCounters()
+        self.q: queue.SimpleQueue = queue.SimpleQueue()
+        self.stop_event = threading.Event()
+        self.sensors_finished = threading.Event()
+        self.latencies: list[float] = []  # s, last exit event received -> assessment out
+        self.compute_s: list[float] = []
+        self.lag_max_s = 0.0
+        self.busy_s = 0.0
+        self._exit_wall: dict[int, float] = {}
+        self.truths: list = []
+        self.results: list[CrossingResult] = []
+
+    # -- network callbacks: never block ---------------------------------------------------
+    def _callback(self, stream):
+        def cb(sample):
+            self.q.put((stream, sample.payload.to_bytes(), time.time_ns(), time.monotonic()))
+        return cb
+
+    def _alive(self, sample):
+        self.q.put(("alive", f"{sample.kind} {sample.key_expr}".encode(), time.time_ns(),
+                    time.monotonic()))
+
+    # -- the worker ------------------------------------------------------------------------
+    def run(self, seconds: float | None = None, crossings: int | None = None,
+            until_finished: bool = True, ready: threading.Event | None = None) -> dict:
+        """Run until ``seconds`` pass, ``crossings`` are assessed, the sensors report
+        'finished' (with ``until_finished``) or :attr:`stop_event` is set. Returns the
+        summary (counters, crossings, latencies)."""
+        import zenoh
+
+        from assess.io.recording import Recorder
+        from assess.io.zenoh_session import key, open_session
+
+        rr = None
+        if self.rrd_path is not None:
+            from assess.io.rerun_log import RerunLog
+
+            m = self.assessor.model
+            rr = RerunLog("spanwise", self.gauge_names, m.gauge_x, m.beam.span,
+                          path=self.rrd_path, recording_id=f"{self.bridge}-node",
+                          **self.rerun_opts)
+        self.rr = rr
+        t_start = time.monotonic()
+        with Recorder(self.mcap_path, metadata={"bridge": self.bridge, "process": "node"}) \
+                as rec, open_session(self.cfg) as s:
+            subs = [s.declare_subscriber(key(self.bridge, st), self._callback(st))
+                    for st in STREAMS]
+            alive = s.liveliness().declare_subscriber(key(self.bridge, "alive/sensors"),
+                                                      self._alive, history=True)
+            token = s.liveliness().declare_token(key(self.bridge, "alive/node"))
+            enc = zenoh.Encoding.APPLICATION_PROTOBUF
+            pub_a = s.declare_publisher(key(self.bridge, "assessment"), encoding=enc,
+                                        congestion_control=zenoh.CongestionControl.BLOCK)
+            pub_s = s.declare_publisher(key(self.bridge, "status"), encoding=enc)
+            for r in s.get(key(self.bridge, "meta"), timeout=0.5):
+                if r.ok:
+                    rec.write(key(self.bridge, "meta"), "BridgeMeta", r.ok.payload.to_bytes(),
+                              time.time_ns())
+            if ready is not None:
+                ready.set()
+            last_status = time.monotonic()
+            done_at = None
+            try:
+                while not self.stop_event.is_set():
+                    now = time.monotonic()
+                    if seconds is not None and now - t_start >= seconds:
+                        break
+                    if crossings is not None and len(self.results) >= crossings:
+                        break
+                    if done_at is not None and now >= done_at and self.q.empty():
+                        break
+                    if now - last_status >= self.status_every_s:
+                        self._status(pub_s, rec, "running")
+                        last_status = now
+                    try:
+                        item = self.q.get(timeout=0.05)
+                    except queue.Empty:
+                        continue
+                    t0 = time.monotonic()
+                    self._process(item, rec, pub_a)
+                    self.busy_s += time.monotonic() - t0
+                    if until_finished and self.sensors_finished.is_set() and done_at is None:
+                        done_at = time.monotonic() + 0.5  # let the last messages in
+            finally:
+                self._status(pub_s, rec, "finished")
+                for sub in subs:
+                    sub.undeclare()
+                alive.undeclare()
+                token.undeclare()
+                pub_a.undeclare()
+                pub_s.undeclare()
+                if rr is not None:
+                    rr.close()
+        return self.summary(time.monotonic() - t_start)
+
+    def _process(self, item, rec, pub_a) -> None:
+        from assess.io.zenoh_session import key
+
+        stream, data, recv_ns, recv_mono = item
+        self.lag_max_s = max(self.lag_max_s, time.monotonic() - recv_mono)
+        if stream == "alive":
+            text = data.decode()
+            self._event(None, f"sensors liveliness: {text}", "INFO" if "PUT" in text
+                        else "WARN")
+            return
+        topic = key(self.bridge, stream)
+        name = {"strain": "StrainFrame", "axles": "AxleEvent", "truth": "Truth",
+                "status": "Status"}[stream]
+        rejected_before = self.counters.frames.rejected
+        restarts_before = self.counters.restarts
+        silent_before = self.counters.silent_gauges
+        if stream == "status":
+            try:
+                m = decode("Status", data)
+                if m.process == "node":
+                    return  # our own status, heard back
+                if m.state == "finished":
+                    self.sensors_finished.set()
+            except WireError as exc:
+                self.counters.frames.reject(exc)
+        elif stream == "truth":
+            try:
+                self.truths.append(decode("Truth", data))
+            except WireError as exc:
+                self.counters.frames.reject(exc)
+        elif stream == "axles":
+            try:
+                m = decode("AxleEvent", data)
+                if m.detector == "exit":
+                    self._exit_wall[_ns(m.t_ns * 1e-9)] = recv_mono
+            except WireError:
+                pass
+        t0 = time.monotonic()
+        results = handle(self.assessor, self.counters, stream, data,
+                         on_strain=self._log_strain if self.rr is not None else None)
+        bad = self.counters.frames.rejected > rejected_before
+        # every input is recorded; one that does not decode goes to a channel of its own
+        if bad:
+            rec.write_raw(topic + "/rejected", data, recv_ns)
+        else:
+            rec.write(topic, name, data, recv_ns)
+        if bad:
+            self._event(None, f"rejected a {stream} message ({self.counters.frames.rejected}"
+                              f" so far)")
+        if self.counters.restarts > restarts_before:
+            self._event(None, "sensor restarted: the strain record starts again")
+        if self.counters.silent_gauges and self.counters.silent_gauges != silent_before:
+            self._event(None, f"{self.counters.silent_gauges} gauge(s) silent")
+        for r in results:
+            self.compute_s.append(time.monotonic() - t0)
+            payload = assessment_message(self.bridge, r)
+            pub_a.put(payload)
+            now_ns = time.time_ns()
+            rec.write(key(self.bridge, "assessment"), "Assessment", payload, now_ns)
+            t_exit = self._exit_wall.pop(_ns(r.exit_s[-1]), None)
+            if t_exit is not None:
+                self.latencies.append(time.monotonic() - t_exit)
+            self.results.append(r)
+            if self.rr is not None:
+                self.rr.crossing(r, _ns)
+            if self.on_result is not None:
+                self.on_result(r)
+
+    def _log_strain(self, b) -> None:
+        self.rr.strain(b.times_ns(), b.strain)
+
+    def _event(self, t_ns, text, level="WARN") -> None:
+        log.info(text)
+        if self.rr is not None:
+            self.rr.event(t_ns, text, level)
+        if self.on_event is not None:
+            self.on_event(text)
+
+    def _status(self, pub, rec, state) -> None:
+        from assess.io.zenoh_session import key
+
+        c = self.counters.as_status() | {
+            "crossings": len(self.results),
+            "failed_crossings": self.assessor.counters["failed_crossings"],
+            "missing_samples": self.assessor.counters["missing_samples"],
+            "queue": self.q.qsize(), "lag_max_us": int(self.lag_max_s * 1e6),
+            "health_residual_permille": self._health()}
+        data = encode("Status", bridge=self.bridge, t_ns=time.time_ns(), process="node",
+                      state=state, counter_names=list(c),
+                      counter_values=[max(int(v), 0) for v in c.values()])
+        pub.put(data)
+        rec.write(key(self.bridge, "status"), "Status", data, time.time_ns())
+        self.lag_max_s = 0.0
+
+    def _health(self) -> int:
+        """RMS of the last crossing's strain residual over the noise level, per mille
+        (about 1000 when the model explains the strains down to the noise)."""
+        if not self.results:
+            return 0
+        e = self.results[-1].estimate
+        # the residual is of block means of `decimate` samples: its noise is sd / sqrt(4)
+        v = e.residual_rms / (self.assessor.noise_sd / 2.0)
+        return int(1000 * v) if math.isfinite(v) else 0
+
+    def summary(self, wall_s: float) -> dict:
+        lat = np.array(self.latencies)
+        return {"crossings": len(self.results), "wall_s": wall_s, "busy_s": self.busy_s,
+                "latency_median_s": float(np.median(lat)) if lat.size else math.nan,
+                "latency_max_s": float(lat.max()) if lat.size else math.nan,
+                "compute_median_s": float(np.median(self.compute_s)) if self.compute_s
+                else math.nan,
+                **self.counters.as_status(), "assessor": dict(self.assessor.counters),
+                "mcap": str(self.mcap_path), "rrd": str(self.rrd_path) if self.rrd_path
+                else None}
+
+
+def query_meta(zenoh_config, bridge: str, timeout_s: float = 10.0):
+    """The bridge's BridgeMeta from its sensors' queryable, or None after ``timeout_s``."""
+    from assess.io.zenoh_session import key, open_session
+
+    t_end = time.monotonic() + timeout_s
+    with open_session(zenoh_config) as s:
+        while True:
+            for r in s.get(key(bridge, "meta"), timeout=min(1.0, max(timeout_s, 0.1))):
+                if r.ok:
+                    try:
+                        return decode("BridgeMeta", r.ok.payload.to_bytes())
+                    except WireError:
+                        return None
+            if time.monotonic() >= t_end:
+                return None
+            time.sleep(0.2)
+
+
+def assessor_for(beam, gauge_x, depth: float, sample_rate: float, noise_ue: float,
+                 detectors: bool = True) -> OnlineAssessor:
+    """The assessor of a bridge: its beam, gauge sections (m) and depth (m), rate (Hz) and
+    the strain noise (microstrain RMS)."""
+    from assess.errors import ConfigError
+    from assess.estimation.statespace import EstimatorModel
+
+    xs = tuple(float(x) for x in gauge_x)
+    if not xs:
+        raise ConfigError("gauges: none given (at least 1 section in 0..L, m)")
+    bad = [x for x in xs if not 0.0 < x < beam.span]
+    if bad:
+        raise ConfigError(f"gauge x = {bad[0]:g} m: must lie inside the span (0, "
+                          f"{beam.span:g}) m")
+    if not depth > 0:
+        raise ConfigError(f"gauge depth = {depth!r} m: must be > 0 (below the neutral axis)")
+    if not noise_ue > 0:
+        raise ConfigError(f"noise = {noise_ue!r} microstrain: must be > 0")
+    model = EstimatorModel(beam, xs, float(depth))
+    return OnlineAssessor(model, sample_rate, noise_ue * 1e-6, detectors=detectors)

@@ -1,0 +1,157 @@
+"""``spanwise demo``: a simulated bridge and the assessment node on loopback, estimates beside
+the truth.
+
+The simulated bridge (25 m, 7 gauges over the second third, 1 kHz, 1 microstrain noise,
+trucks from the paper's fleet on a class A road) runs in a child process and publishes its
+streams over Zenoh faster than real time; the node runs here, assesses every crossing from
+the strains and axle passages alone, and the demo prints each crossing's estimate beside the
+simulation's truth (which only the demo reads), then the characteristic values. Everything
+stays on 127.0.0.1 with scouting off; the MCAP and .rrd files stay in the folder it names.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import time
+from pathlib import Path
+
+import click
+import numpy as np
+
+from assess.errors import ConfigError
+
+__all__ = ["demo", "run_demo"]
+
+
+def _publish_child(port: int, crossings: int, speedup: float, road: str, seed: int,
+                   noise: float) -> None:
+    """The simulated bridge (in a child process)."""
+    from assess.io.zenoh_session import make_config
+    from assess.model import beam_preset
+    from sensors.daq import MeasurementModel
+    from sensors.gauges import default_layout
+    from sensors.service import meta_message, publish, stream_items
+    from sensors.simulator import BridgeSimulation, TrafficSpec
+
+    beam = beam_preset(25)
+    g = default_layout(beam, 7)
+    sim = BridgeSimulation("demo", beam, g, TrafficSpec("fleet", crossings, road=road),
+                           MeasurementModel(noise_ue=noise), seed=seed)
+    publish(stream_items(sim), "demo", meta_message("demo", beam, g, "simulation"),
+            make_config(listen=[f"tcp/127.0.0.1:{port}"]), speedup, wait_subscriber_s=60.0)
+
+
+def run_demo(out_dir: Path, crossings: int = 40, speedup: float = 20.0, road: str = "A",
+             seed: int = 1, noise: float = 1.0, echo=click.echo) -> dict:
+    """Run the demo; returns the node's summary plus the paired rows."""
+    from assess.estimation.characteristic import characteristic_values
+    from assess.io.zenoh_session import free_port, make_config
+    from assess.model import beam_preset
+    from assess.node import AssessmentNode, assessor_for, query_meta
+
+    if crossings < 1:
+        raise ConfigError(f"crossings = {crossings}: must be >= 1")
+    if not speedup > 0:
+        raise ConfigError(f"speedup = {speedup:g}: must be > 0")
+    port = free_port()
+    child = mp.get_context("spawn").Process(
+        target=_publish_child, args=(port, crossings, speedup, road, seed, noise), daemon=True)
+    child.start()
+    cfg = make_config(connect=[f"tcp/127.0.0.1:{port}"])
+    try:
+        meta = query_meta(cfg, "demo", timeout_s=60.0)
+        if meta is None:
+            raise ConfigError("demo: the simulated bridge did not answer within 60 s")
+        beam = beam_preset(25)
+        assessor = assessor_for(beam, meta.gauge_x_m, meta.gauge_z_m[0], meta.sample_rate_hz,
+                                noise)
+        rows: list[dict] = []
+        pending: list = []
+        header = (f"{'#':>3} {'km/h':>5} {'GVW kN':>13} {'DAF':>13} {'FDAF':>13} "
+                  f"{'COP m':>11} {'FDAF/DAF':>15} {'in 95 %':>8}")
+        echo(f"simulated bridge: 25 m span, {len(meta.gauge_x_m)} gauges at "
+             f"{', '.join(f'{x:.1f}' for x in meta.gauge_x_m)} m, {noise:g} microstrain noise, "
+             f"class {road} road, {crossings} trucks from the fleet at {speedup:g}x real time")
+        echo("each cell: estimate / truth")
+        echo(header)
+
+        def pair():
+            truths = {int(t.crossing): t for t in node.truths}
+            for r in list(pending):
+                t0 = r.entry_s[0]
+                tr = next((t for t in truths.values()
+                           if abs(t.t_enter_ns * 1e-9 - t0) < 0.5), None)
+                if tr is None:
+                    continue
+                pending.remove(r)
+                e = r.estimate
+                lo, hi = e.interval("fdaf")
+                row = {"crossing": r.crossing, "e": e, "truth": tr,
+                       "fdaf_in": lo <= tr.fdaf <= hi}
+                rows.append(row)
+                echo(f"{r.crossing:3d} {e.speed * 3.6:5.1f} "
+                     f"{e.gross_weight / 1e3:6.1f}/{tr.gvw_N / 1e3:6.1f} "
+                     f"{e.daf:6.4f}/{tr.daf:6.4f} {e.fdaf:6.4f}/{tr.fdaf:6.4f} "
+                     f"{e.cop:5.2f}/{tr.cop_m:5.2f} "
+                     f"{e.safety_coefficient:7.4f}/{tr.safety_coefficient:7.4f} "
+                     f"{'yes' if row['fdaf_in'] else 'no':>8}")
+
+        def on_result(r):
+            pending.append(r)
+            pair()
+
+        node = AssessmentNode(cfg, "demo", assessor, list(meta.gauge_names), out_dir,
+                              on_result=on_result)
+        summary = node.run(seconds=600.0)
+        pair()
+    finally:
+        child.join(timeout=30)
+        if child.is_alive():
+            child.kill()
+            child.join()
+    if not rows:
+        raise ConfigError("demo: no crossing was assessed (see the node's status)")
+    est = {"FDAF": [r["e"].fdaf for r in rows],
+           "FDAF/DAF": [r["e"].safety_coefficient for r in rows]}
+    tru = {"FDAF": [r["truth"].fdaf for r in rows],
+           "FDAF/DAF": [r["truth"].safety_coefficient for r in rows]}
+    echo("")
+    echo(f"characteristic values over {len(rows)} crossings (90 % bootstrap intervals), "
+         "estimated | true:")
+    for name in est:
+        ce, ct = characteristic_values(est[name]), characteristic_values(tru[name])
+        echo(f"  {name:8s} " + "   ".join(
+            f"{k} {ce[k].value:.4f} [{ce[k].low:.4f}, {ce[k].high:.4f}] | {ct[k].value:.4f}"
+            for k in ("mean", "q95", "q99")))
+    err = np.array([abs(r["e"].fdaf - r["truth"].fdaf) for r in rows])
+    sc = np.array([100 * abs(r["e"].safety_coefficient / r["truth"].safety_coefficient - 1)
+                   for r in rows])
+    cover = np.mean([r["fdaf_in"] for r in rows])
+    echo(f"|FDAF error| median {np.median(err):.4f}, max {err.max():.4f}; |FDAF/DAF error| "
+         f"median {np.median(sc):.2f} %, max {sc.max():.2f} %; FDAF 95 % interval held the "
+         f"truth in {100 * cover:.0f} % of crossings")
+    echo(f"node: {summary['frames_ok']} frames, {summary['frames_rejected']} rejected, "
+         f"{summary['frames_lost']} lost; {summary['compute_median_s'] * 1e3:.0f} ms per "
+         f"crossing; busy {summary['busy_s']:.1f} s of {summary['wall_s']:.1f} s")
+    echo(f"files: {summary['mcap']}  {summary['rrd']}  (open with: rerun {summary['rrd']})")
+    return summary | {"rows": rows}
+
+
+@click.command("demo")
+@click.option("--crossings", type=int, default=40, show_default=True, help="Number of trucks.")
+@click.option("--speedup", type=float, default=20.0, show_default=True,
+              help="Times faster than real time.")
+@click.option("--road", type=click.Choice(["smooth", "A", "B", "C"], case_sensitive=False),
+              default="A", show_default=True, help="The bridge's road.")
+@click.option("--seed", type=int, default=1, show_default=True, help="Seed of the simulation.")
+@click.option("--noise", type=float, default=1.0, show_default=True,
+              help="Gauge noise, microstrain RMS.")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
+              help="Folder for the MCAP and .rrd files [default: runs/demo-<time>].")
+def demo(crossings, speedup, road, seed, noise, out_dir):
+    """A simulated bridge and the assessment node on loopback: estimates beside the truth."""
+    out = Path(out_dir) if out_dir else Path("runs") / time.strftime("demo-%Y%m%d-%H%M%S")
+    t = time.perf_counter()
+    run_demo(out, crossings, speedup, road.upper() if road.lower() != "smooth" else "smooth",
+             seed, noise)
+    click.echo(f"demo finished in {time.perf_counter() - t:.0f} s; files in {out}/")

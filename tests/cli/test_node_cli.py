@@ -1,0 +1,45 @@
+"""`spanwise demo` and `spanwise node` as a user runs them (installed script, subprocess)."""
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+from assess.io.zenoh_session import free_port
+
+EXE = str(Path(sys.executable).parent / "spanwise")
+
+
+def run(*args, timeout=300):
+    return subprocess.run([EXE, *args], capture_output=True, text=True, timeout=timeout)
+
+
+def test_demo_prints_estimates_beside_the_truth_and_leaves_its_files(tmp_path):
+    out = tmp_path / "demo"
+    p = run("demo", "--crossings", "3", "--speedup", "50", "--out", str(out))
+    assert p.returncode == 0, p.stderr
+    rows = [ln for ln in p.stdout.splitlines() if re.match(r"\s+\d+\s+\d+\.\d\s+\d", ln)]
+    assert len(rows) == 3
+    for ln in rows:
+        # estimate/truth pairs: FDAF within 0.03 of the truth in the printed table
+        fdaf_e, fdaf_t = (float(v) for v in ln.split()[4].split("/"))
+        assert abs(fdaf_e - fdaf_t) < 0.03
+    assert "characteristic values over 3 crossings" in p.stdout
+    assert (out / "node.mcap").stat().st_size > 0 and (out / "node.rrd").stat().st_size > 0
+
+
+def test_node_bad_input_is_one_line_and_exit_2(tmp_path):
+    port = free_port()  # nobody there: the meta cannot answer
+    p = run("node", "--connect", f"tcp/127.0.0.1:{port}", "--meta-timeout", "0.5",
+            "--out", str(tmp_path))
+    assert p.returncode == 2
+    assert p.stderr.strip().count("\n") == 0
+    assert "meta did not answer" in p.stderr and "--gauges" in p.stderr
+    p = run("node", "--connect", f"tcp/127.0.0.1:{port}", "--gauges", "8,12.5,40",
+            "--depth", "0.74", "--rate", "1000", "--out", str(tmp_path))
+    assert p.returncode == 2 and "gauge x = 40 m" in p.stderr and "(0, 25) m" in p.stderr
+    p = run("node", "--connect", f"tcp/127.0.0.1:{port}", "--gauges", "8,x", "--depth", "0.74",
+            "--rate", "1000", "--out", str(tmp_path))
+    assert p.returncode == 2 and "gauges = '8,x'" in p.stderr
+    p = run("demo", "--crossings", "0")
+    assert p.returncode == 2 and "crossings = 0" in p.stderr

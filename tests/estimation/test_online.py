@@ -1,0 +1,105 @@
+"""The running assessment: crossings found as the streams arrive, independent of how the
+strain and axle streams interleave; gaps, restarts and the characteristic values."""
+
+import numpy as np
+import pytest
+
+from assess.estimation import EstimatorModel, characteristic_values
+from assess.estimation.online import OnlineAssessor
+from assess.model import beam_preset
+from sensors.daq import MeasurementModel
+from sensors.gauges import default_layout
+from sensors.simulator import BridgeSimulation, TrafficSpec
+
+
+@pytest.fixture(scope="module")
+def stream():
+    b = beam_preset(25)
+    g = default_layout(b, 5)
+    sim = BridgeSimulation("o", b, g, TrafficSpec("fleet", 3, road="A"),
+                           MeasurementModel(noise_ue=1.0), seed=31)
+    events = list(sim.events())
+    return b, g, events
+
+
+def _assessor(b, g, **kw):
+    return OnlineAssessor(EstimatorModel(b, g.positions, g.depth), g.sample_rate, 1e-6, **kw)
+
+
+def _feed(a, items):
+    out = []
+    for kind, it in items:
+        if kind == "strain":
+            out += a.add_strain(it.t0_ns * 1e-9, it.strain)
+        elif kind == "axle":
+            out += a.add_axle(it.t_ns * 1e-9, it.detector)
+    return out
+
+
+def test_every_crossing_once_whatever_the_interleaving(stream, rng):
+    """Axle events early (as the simulation makes them) or late (after all the strain):
+    the same three crossings with bit-identical results."""
+    b, g, events = stream
+    early = _feed(_assessor(b, g), events)
+    strains = [e for e in events if e[0] == "strain"]
+    axles = [e for e in events if e[0] == "axle"]
+    late = _feed(_assessor(b, g), strains[:-1] + axles + strains[-1:])
+    truths = [e for k, e in events if k == "truth"]
+    assert len(early) == len(late) == len(truths) == 3
+    for r1, r2, tr in zip(early, late, truths, strict=True):
+        assert r1.estimate.fdaf == r2.estimate.fdaf
+        assert r1.estimate.fdaf == pytest.approx(tr["fdaf"], abs=0.02)
+
+
+def test_lost_frames_become_missing_samples(stream):
+    """Dropping every 7th frame: counted as missing samples, the crossings still found and
+    within 0.03 of the true FDAF (fewer samples; the filter bridges the gaps)."""
+    b, g, events = stream
+    a = _assessor(b, g)
+    kept, dropped, k = [], 0, 0
+    for e in events:
+        if e[0] == "strain":
+            k += 1
+            if k % 7 == 0:
+                dropped += e[1].strain.shape[0]
+                continue
+        kept.append(e)
+    res = _feed(a, kept)
+    assert a.counters["missing_samples"] == dropped
+    truths = [e for kk, e in events if kk == "truth"]
+    assert len(res) == 3
+    for r, tr in zip(res, truths, strict=True):
+        assert r.estimate.fdaf == pytest.approx(tr["fdaf"], abs=0.03)
+
+
+def test_a_restarted_sensor_starts_a_new_record(stream):
+    """The record going back in time (a sensor restarted with its clock at 0) is counted
+    and the crossings after it are assessed from the new record alone."""
+    b, g, events = stream
+    a = _assessor(b, g)
+    first = _feed(a, events)
+    again = _feed(a, events)
+    assert a.counters["restarts"] == 1
+    assert len(first) == len(again) == 3
+    assert [r.crossing for r in again] == [3, 4, 5]
+    assert again[0].estimate.fdaf == first[0].estimate.fdaf
+
+
+def test_characteristic_values_and_their_sampling_uncertainty():
+    """Normal samples: the 90 % bootstrap interval of the mean and of the 95 % quantile holds
+    the population value in 80-98 % of 60 repetitions (nominal 90 %; bootstrap percentile
+    intervals undercover a little for n = 50, hence the wide band)."""
+    from scipy.stats import norm
+
+    r = np.random.default_rng(5)
+    hit_mean = hit_q95 = 0
+    for _ in range(60):
+        x = r.normal(1.03, 0.01, 50)
+        c = characteristic_values(x, resamples=400, rng=r)
+        assert c["q95"].value == np.quantile(x, 0.95)
+        hit_mean += c["mean"].low <= 1.03 <= c["mean"].high
+        hit_q95 += c["q95"].low <= 1.03 + 0.01 * norm.ppf(0.95) <= c["q95"].high
+    assert 0.80 <= hit_mean / 60 <= 0.98
+    assert 0.70 <= hit_q95 / 60 <= 0.98
+    one = characteristic_values([1.02])
+    assert one["mean"].value == 1.02 and np.isnan(one["mean"].low)

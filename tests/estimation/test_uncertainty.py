@@ -1,0 +1,91 @@
+"""The stated uncertainty: exact smoother covariances, and calibration against truth."""
+
+import numpy as np
+import pytest
+from filterpy.kalman import batch_filter, rts_smoother
+
+from assess.estimation import EstimatorModel, estimate_crossing, group_axles
+from assess.estimation.crossing import _cross_covariance
+from assess.model import beam_preset
+from sensors.daq import MeasurementModel
+from sensors.gauges import default_layout
+from sensors.simulator import BridgeSimulation, TrafficSpec, record_arrays
+
+
+def test_smoothed_cross_covariance_equals_the_joint_posterior(rng):
+    """The lag cross-covariance built from the smoother gains against the exact joint
+    Gaussian posterior of a small linear system (batch least squares in information form):
+    the two are algebraically equal, so they must agree to round-off (1e-9 relative)."""
+    n, d, m = 6, 3, 2
+    F = [np.eye(d) + 0.1 * rng.standard_normal((d, d)) for _ in range(n)]
+    Q = np.diag([0.2, 0.1, 0.3])
+    H = [rng.standard_normal((m, d)) for _ in range(n)]
+    R = 0.5 * np.eye(m)
+    P0 = np.eye(d)
+    z = rng.standard_normal((n, m, 1))
+    Xf, Pf, _, _ = batch_filter(np.zeros((d, 1)), P0, z, F, [Q] * n, H, [R] * n,
+                                update_first=True)
+    Xs, Ps, Ks, _ = rts_smoother(Xf, Pf, F, [Q] * n)
+    # joint prior precision of x_0..x_{n-1}: x_{k+1} = F_k x_k + w_k
+    A = np.zeros((n * d, n * d))
+    Qi, P0i, Ri = np.linalg.inv(Q), np.linalg.inv(P0), np.linalg.inv(R)
+    A[:d, :d] += P0i
+    for k in range(n - 1):
+        i, j = slice(k * d, (k + 1) * d), slice((k + 1) * d, (k + 2) * d)
+        A[i, i] += F[k].T @ Qi @ F[k]
+        A[j, j] += Qi
+        A[i, j] -= F[k].T @ Qi
+        A[j, i] -= Qi @ F[k]
+    for k in range(n):
+        i = slice(k * d, (k + 1) * d)
+        A[i, i] += H[k].T @ Ri @ H[k]
+    C = np.linalg.inv(A)
+    for n1, n2 in [(0, 5), (2, 3), (4, 1), (3, 3)]:
+        exact = C[n1 * d:(n1 + 1) * d, n2 * d:(n2 + 1) * d]
+        np.testing.assert_allclose(_cross_covariance(Ps, Ks, n1, n2), exact, rtol=1e-9,
+                                   atol=1e-12)
+
+
+@pytest.fixture(scope="module")
+def scored():
+    """8 crossings on each of 4 class A roads, 1 microstrain, seeds 23-26 (neither the
+    development seeds 5-8 the interval scales were fitted on, nor the benchmark's 101).
+    Several roads, because the crossings of one road share part of their error: its
+    profile under the bridge biases the dynamic forces of every truck alike."""
+    b = beam_preset(25)
+    g = default_layout(b, 7)
+    model = EstimatorModel(b, g.positions, g.depth)
+    out = []
+    for seed in (23, 24, 25, 26):
+        sim = BridgeSimulation("c", b, g, TrafficSpec("fleet", 8, road="A"),
+                               MeasurementModel(noise_ue=1.0), seed=seed)
+        t, y, entry, exit_, truths = record_arrays(list(sim.events()))
+        for (ent, ext), tr in zip(group_axles(entry, exit_), truths, strict=True):
+            sel = (t >= ent[0] - 1.0) & (t <= ext[-1] + 0.1)
+            out.append((estimate_crossing(model, t[sel], y[sel], ent, ext, 1e-6), tr))
+    return out
+
+
+@pytest.mark.parametrize("name, truth_key", [("fdaf", "fdaf"), ("daf", "daf"),
+                                             ("safety_coefficient", "safety_coefficient"),
+                                             ("gross_weight", "gvw_N")])
+def test_stated_95_percent_intervals_are_calibrated(scored, name, truth_key):
+    """The 95 % intervals hold the truth in at least 80 % of 32 crossings (the goal is
+    90-98 %, measured over 200 crossings in docs/ACCURACY.md; with 32 independent crossings
+    a true 95 % coverage falls below 80 % with probability < 0.5 %), and they are not
+    inflated: the
+    median |error| / sd is at least 0.25 (about 0.67 for a calibrated normal error; a
+    covariance 4x too wide would fail)."""
+    z = np.array([(getattr(e, name) - tr[truth_key])
+                  / (e.interval(name)[1] - getattr(e, name)) * 1.959964 for e, tr in scored])
+    assert np.mean(np.abs(z) <= 1.959964) >= 0.80
+    assert np.median(np.abs(z)) >= 0.25
+
+
+def test_cop_interval_holds_the_true_cop(scored):
+    """The COP interval (sections within 1.96 sd of the maximum) holds the true COP in at
+    least 80 % of crossings, and is narrower than a quarter of the span in most."""
+    inside = [e.cop_interval[0] <= tr["cop_m"] <= e.cop_interval[1] for e, tr in scored]
+    width = [e.cop_interval[1] - e.cop_interval[0] for e, tr in scored]
+    assert np.mean(inside) >= 0.80
+    assert np.median(width) < 25.0 / 4
