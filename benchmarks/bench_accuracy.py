@@ -16,6 +16,7 @@ estimated COP (% below the true maximum) and the gross weight (%), and how often
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import time
 
@@ -28,8 +29,9 @@ from assess.estimation import (
     group_axles,
     identify_axles,
 )
-from assess.model import beam_preset
+from assess.model import Settings, beam_preset
 from assess.model.moment import section_grid
+from assess.model.settings import DEFAULT_SETTINGS
 from sensors.daq import MeasurementModel
 from sensors.gauges import default_layout
 from sensors.simulator import BridgeSimulation, TrafficSpec, record_arrays
@@ -39,16 +41,25 @@ CALIBRATION_SEEDS = (5, 6, 7, 8)  # development seeds, never scored
 
 
 def crossings(road: str, noise: float, n: int, seed: int, detectors: bool = True,
-              model_kw: dict | None = None, gauges: int = 7):
-    """Per-crossing records: estimate, truth, errors and standardized errors."""
+              model_kw: dict | None = None, gauges: int = 7, settings=DEFAULT_SETTINGS,
+              beam_change: dict | None = None, depth_scale: float = 1.0,
+              noise_assumed: float | None = None):
+    """Per-crossing records: estimate, truth, errors and standardized errors.
+
+    ``settings`` is the truth's simulation; ``beam_change`` (factors on the beam's
+    parameters), ``depth_scale`` and ``noise_assumed`` make the estimator's bridge, gauge
+    depth and noise differ from it."""
     b = beam_preset(25)
     g = default_layout(b, gauges)
     sim = BridgeSimulation("acc", b, g, TrafficSpec("fleet", n, road=road),
-                           MeasurementModel(noise_ue=noise), seed=seed, keep_envelopes=True)
+                           MeasurementModel(noise_ue=noise), seed=seed, keep_envelopes=True,
+                           settings=settings)
     events = list(sim.events())
     t, y, entry, exit_, truths = record_arrays(events)
-    model = EstimatorModel(b, g.positions, g.depth, **(model_kw or {}))
-    sd = max(noise, 0.05) * 1e-6
+    b_est = dataclasses.replace(b, **{k: getattr(b, k) * v for k, v in beam_change.items()}) \
+        if beam_change else b
+    model = EstimatorModel(b_est, g.positions, g.depth * depth_scale, **(model_kw or {}))
+    sd = max(noise if noise_assumed is None else noise_assumed, 0.05) * 1e-6
     if detectors:
         groups = group_axles(entry, exit_)
     else:
@@ -107,6 +118,28 @@ def score(recs, sim=None, envelope: bool = False):
     return res
 
 
+ROBUSTNESS = {
+    "reference (the data's own model)": {},
+    "finer truth: 20 modes, dt 0.25 ms": {"settings": Settings(modes=20, dt=2.5e-4)},
+    "estimator's EJ 5 % too high": {"beam_change": {"youngs_modulus": 1.05}},
+    "estimator's mass 5 % too low": {"beam_change": {"mass_per_length": 0.95}},
+    "estimator's damping 2 % (true 3 %)": {"beam_change": {"damping": 2 / 3}},
+    "gauge depth 3 % too large": {"depth_scale": 1.03},
+    "noise 1.5 microstrain, assumed 1": {"noise": 1.5, "noise_assumed": 1.0},
+}
+
+
+def robustness(n: int, seed: int, road: str = "A") -> dict:
+    """The estimator on data it was not built from: a finer model, wrong bridge parameters."""
+    out = {}
+    for name, kw in ROBUSTNESS.items():
+        kw = dict(kw)
+        noise = kw.pop("noise", 1.0)
+        recs, sim = crossings(road, noise, n, seed, True, **kw)
+        out[name] = score(recs, sim, True)
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--crossings", type=int, default=200)
@@ -119,9 +152,24 @@ def main() -> None:
     ap.add_argument("--calibrate", action="store_true",
                     help="fit the interval scale factors on the development seeds 5-8 (raw "
                          "covariances): the 95th percentile of |z| / 1.96, pooled")
+    ap.add_argument("--robustness", action="store_true",
+                    help="class A, 1 microstrain: a finer truth model and wrong bridge "
+                         "parameters in the estimator (--crossings each)")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args()
     out = {}
+    if a.robustness:
+        res = robustness(a.crossings, a.seed)
+        if a.json:
+            print(json.dumps(res))
+            return
+        print(f"{'case':40s} {'FDAF p95':>9} {'DAF p95':>8} {'SC p95 %':>9} {'GVW p95 %':>10}"
+              f" {'COP goal':>9} {'cover FDAF':>10}")
+        for name, r in res.items():
+            print(f"{name:40s} {r['fdaf']['p95']:9.4f} {r['daf']['p95']:8.4f} "
+                  f"{r['safety_pct']['p95']:9.3f} {r['gvw_pct']['p95']:10.3f} "
+                  f"{100 * r['cop_goal_rate']:8.1f}% {100 * r['coverage95']['fdaf']:9.1f}%")
+        return
     pooled: dict[str, list] = {}
     for road in a.roads.split(","):
         for noise in (float(x) for x in a.noise.split(",")):

@@ -59,10 +59,10 @@ def write_rows_csv(path: str | Path, rows: Sequence[dict]) -> Path:
 
 
 def read_rows_csv(path: str | Path) -> list[dict]:
-    from assess.studies.runner import _parse
+    from assess.studies.runner import parse_row
 
     with Path(path).open(newline="") as fh:
-        return [_parse(r) for r in csv.DictReader(fh)]
+        return [parse_row(r) for r in csv.DictReader(fh)]
 
 
 # -- the report ----------------------------------------------------------------------------

@@ -74,7 +74,7 @@ def _lane_shapes(st, ct, of, x_front0, speed, t, L, resync, cd, sd, on, two_c, s
 
 @numba.njit(cache=True, boundscheck=False, fastmath=True, error_model="numpy")
 def _batch_kernel(Cv, Kv, Sv_inv, cb, kb, sb_inv, two_zeta_omega, dof, kt, P, offs, L,
-                  x_front0, speed, dt, step0, n_steps, lane_steps, r_n, r_theta, theta,
+                  x_front0, speed, dt, n_steps, lane_steps, r_n, r_theta, theta,
                   d0, v0, a0, damp_moment, Ft, ML, uplift):
     # Every lane vector is a contiguous row (the lane index last); the inner loops run over
     # 1-D views of those rows, which LLVM vectorises.
@@ -123,10 +123,10 @@ def _batch_kernel(Cv, Kv, Sv_inv, cb, kb, sb_inv, two_zeta_omega, dof, kt, P, of
     for i in range(na):
         for l in range(B):
             inv_s[i, l] = 1.0 / (s_fac * kt[i, l]) if kt[i, l] > 0.0 else _LIFTED
-    # rows 0..step0 of Ft and ML are the caller's (the approach)
+    # every lane starts at step 0 (the caller shifts lanes in time to align their entries)
     live = False  # True once any lane has an axle on the span
-    for step in range(step0, n_steps):
-        resync = ((step - step0) & 255) == 0
+    for step in range(n_steps):
+        resync = (step & 255) == 0
         if not live:
             for i in range(na):
                 for l in range(B):
@@ -468,7 +468,7 @@ def _run_chunk(cases: list[CrossingCase], beam: Beam, settings: Settings):
     uplift = np.zeros(B, np.int64)
     two_zeta_omega = 2.0 * beam.damping * sys0.omega
     _batch_kernel(Cv, Kv, Sv, sys0.c_b, sys0.k_b, sb_inv, two_zeta_omega, v0.axle_dof, kt, P,
-                  offs, float(L), x_start, speeds, float(dt), 0, n_live, live,
+                  offs, float(L), x_start, speeds, float(dt), n_live, live,
                   r_n, r_th, float(theta), d0, vel0, a0,
                   1.0 if settings.damping_moment else 0.0, Ft, ML, uplift)
     xs = section_grid(L, settings.section_spacing)

@@ -24,7 +24,7 @@ from pathlib import Path
 
 from assess.errors import ConfigError
 
-__all__ = ["run_tasks"]
+__all__ = ["parse_row", "run_tasks"]
 
 log = logging.getLogger(__name__)
 
@@ -62,7 +62,7 @@ class _Checkpoint:
         if not p.exists():
             return None
         with p.open(newline="") as fh:
-            return [_parse(r) for r in csv.DictReader(fh)]
+            return [parse_row(r) for r in csv.DictReader(fh)]
 
     def save(self, i: int, rows: list[Row]) -> None:
         p = self.path(i)
@@ -75,7 +75,8 @@ class _Checkpoint:
         os.replace(tmp, p)
 
 
-def _parse(r: dict) -> Row:
+def parse_row(r: dict) -> Row:
+    """A CSV row back to numbers where it holds numbers (ints stay ints)."""
     out = {}
     for k, v in r.items():
         try:
