@@ -34,7 +34,8 @@ from assess.model.moment import (
     static_moment,
 )
 
-__all__ = ["CrossingEstimate", "axle_geometry", "estimate_crossing", "group_axles"]
+__all__ = ["CrossingEstimate", "axle_geometry", "crossing_log_likelihood", "estimate_crossing",
+           "group_axles"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -120,30 +121,10 @@ def axle_geometry(entry_s: np.ndarray, exit_s: np.ndarray, span: float):
     return speed, speed * (entry_s - entry_s[0])
 
 
-def estimate_crossing(model: EstimatorModel, t_s: np.ndarray, strain: np.ndarray,
-                      entry_s: np.ndarray, exit_s: np.ndarray, noise_sd: float,
-                      decimate: int = 4, section_spacing: float = 0.05,
-                      display_spacing: float = 0.5) -> CrossingEstimate:
-    """Estimate one crossing.
-
-    Parameters
-    ----------
-    model : EstimatorModel
-    t_s : ndarray (n,)
-        Sample times, s (uniform).
-    strain : ndarray (n, n_gauges)
-        Gauge strains (plain ratio), NaN where missing.
-    entry_s, exit_s : ndarray (n_axles,)
-        Times at which each axle passes x = 0 and x = L, s.
-    noise_sd : float
-        Standard deviation of the strain noise per sample (plain ratio).
-    decimate : int
-        Samples averaged per filter step (NaN-aware).
-    section_spacing : float
-        Section grid of the maximum search, m.
-    display_spacing : float
-        Section grid of the returned envelope and moment line, m.
-    """
+def _forward(model: EstimatorModel, t_s, strain, entry_s, exit_s, noise_sd, decimate,
+             levels):
+    """Block means, the model's matrices and the forward filter at the most likely of the
+    dynamic-force ``levels``; everything the smoother and the maxima need, as a dict."""
     b = model.beam
     L = b.span
     speed, offs = axle_geometry(entry_s, exit_s, L)
@@ -185,14 +166,14 @@ def estimate_crossing(model: EstimatorModel, t_s: np.ndarray, strain: np.ndarray
     fb = slice(2 * N + na, dim)
     k0 = int(np.searchsorted(pos[:, 0] + 0.5 * speed * dt, 0.0))
     k0 = min(max(k0, 1), zs.shape[0] - 1)
-    P0[fb] = model.force_sd[0] ** 2
-    _, Q = transition(model, dt, pos[:1], pg, force_sd=model.force_sd[0])
+    P0[fb] = levels[0] ** 2
+    _, Q = transition(model, dt, pos[:1], pg, force_sd=levels[0])
     Qs0 = np.broadcast_to(Q, (k0,) + Q.shape)
     pre = batch_filter(x0, np.diag(P0), zs[:k0], Fs[:k0], Qs0, Hs[:k0], Rs[:k0],
                        update_first=True)
     x_in, P_in = pre[2][-1], pre[3][-1].copy()
     best_ll = -np.inf
-    for fsd in model.force_sd:
+    for fsd in levels:
         P_in[fb, fb] = np.eye(na) * fsd**2
         _, Q = transition(model, dt, pos[:1], pg, force_sd=fsd)
         Q_all = np.broadcast_to(Q, Fs.shape)
@@ -207,6 +188,53 @@ def estimate_crossing(model: EstimatorModel, t_s: np.ndarray, strain: np.ndarray
             Pf_pre[:, fb, fb] = np.eye(na) * fsd**2
             Xf = np.concatenate([pre[0], out[0]])
             Pf = np.concatenate([Pf_pre, out[1]])
+    return dict(L=L, speed=speed, offs=offs, ym=ym, cnt=cnt, tm=tm, dt=dt, na=na, N=N,
+                dim=dim, ip=ip, t_first=t_first, pos=pos, Fs=Fs, Hs=Hs, Xf=Xf, Pf=Pf, Qs=Qs,
+                force_sd=force_sd, log_likelihood=best_ll)
+
+
+def crossing_log_likelihood(model: EstimatorModel, t_s, strain, entry_s, exit_s,
+                            noise_sd: float, force_sd: float | None = None,
+                            decimate: int = 4) -> float:
+    """log p(strains | axle passages, model) of the forward filter (up to a constant that
+    does not depend on the passages): how well a hypothesis of speed and axles explains the
+    record, at one dynamic-force level (the model's middle one by default)."""
+    lv = (force_sd,) if force_sd else (model.force_sd[len(model.force_sd) // 2],)
+    return _forward(model, t_s, strain, entry_s, exit_s, noise_sd, decimate, lv)[
+        "log_likelihood"]
+
+
+def estimate_crossing(model: EstimatorModel, t_s: np.ndarray, strain: np.ndarray,
+                      entry_s: np.ndarray, exit_s: np.ndarray, noise_sd: float,
+                      decimate: int = 4, section_spacing: float = 0.05,
+                      display_spacing: float = 0.5) -> CrossingEstimate:
+    """Estimate one crossing.
+
+    Parameters
+    ----------
+    model : EstimatorModel
+    t_s : ndarray (n,)
+        Sample times, s (uniform).
+    strain : ndarray (n, n_gauges)
+        Gauge strains (plain ratio), NaN where missing.
+    entry_s, exit_s : ndarray (n_axles,)
+        Times at which each axle passes x = 0 and x = L, s.
+    noise_sd : float
+        Standard deviation of the strain noise per sample (plain ratio).
+    decimate : int
+        Samples averaged per filter step (NaN-aware).
+    section_spacing : float
+        Section grid of the maximum search, m.
+    display_spacing : float
+        Section grid of the returned envelope and moment line, m.
+    """
+    f = _forward(model, t_s, strain, entry_s, exit_s, noise_sd, decimate, model.force_sd)
+    b = model.beam
+    L, speed, offs, ym, cnt, tm, dt = (f[k] for k in ("L", "speed", "offs", "ym", "cnt", "tm",
+                                                       "dt"))
+    na, N, dim, ip, t_first, pos, Fs, Hs = (f[k] for k in ("na", "N", "dim", "ip", "t_first",
+                                                          "pos", "Fs", "Hs"))
+    Xf, Pf, Qs, force_sd = f["Xf"], f["Pf"], f["Qs"], f["force_sd"]
     Xs, Ps, Ks, _ = rts_smoother(Xf, Pf, Fs, Qs)
     X = Xs[:, :, 0]
     q, qd = X[:, :N], X[:, N:2 * N]
