@@ -131,7 +131,7 @@ class AssessmentNode:
     assessor : OnlineAssessor
     gauge_names : list of str
     out_dir : path
-        Where node.mcap and node.rrd go.
+        Where <name>.mcap and <name>.rrd go (node.mcap and node.rrd by default).
     rerun : bool
         Log to Rerun (node.rrd, plus a viewer with ``spawn`` or ``serve``).
     """
@@ -139,12 +139,13 @@ class AssessmentNode:
     def __init__(self, zenoh_config, bridge: str, assessor: OnlineAssessor, gauge_names,
                  out_dir, rerun: bool = True, spawn: bool = False, serve: bool = False,
                  bind: str = "127.0.0.1", grpc_port: int = 9876, web_port: int = 9090,
-                 status_every_s: float = 1.0, on_result=None, on_event=None):
+                 status_every_s: float = 1.0, on_result=None, on_event=None,
+                 name: str = "node"):
         self.cfg, self.bridge, self.assessor = zenoh_config, bridge, assessor
         self.out_dir = Path(out_dir)
         self.out_dir.mkdir(parents=True, exist_ok=True)
-        self.mcap_path = self.out_dir / "node.mcap"
-        self.rrd_path = self.out_dir / "node.rrd" if rerun else None
+        self.mcap_path = self.out_dir / f"{name}.mcap"
+        self.rrd_path = self.out_dir / f"{name}.rrd" if rerun else None
         self.gauge_names = list(gauge_names)
         self.rerun_opts = dict(spawn=spawn, serve=serve, bind=bind, grpc_port=grpc_port,
                                web_port=web_port)
@@ -183,15 +184,7 @@ class AssessmentNode:
         from assess.io.recording import Recorder
         from assess.io.zenoh_session import key, open_session
 
-        rr = None
-        if self.rrd_path is not None:
-            from assess.io.rerun_log import RerunLog
-
-            m = self.assessor.model
-            rr = RerunLog("spanwise", self.gauge_names, m.gauge_x, m.beam.span,
-                          path=self.rrd_path, recording_id=f"{self.bridge}-node",
-                          **self.rerun_opts)
-        self.rr = rr
+        rr = self._open_view()
         t_start = time.monotonic()
         with Recorder(self.mcap_path, metadata={"bridge": self.bridge, "process": "node"}) \
                 as rec, open_session(self.cfg) as s:
@@ -204,10 +197,15 @@ class AssessmentNode:
             pub_a = s.declare_publisher(key(self.bridge, "assessment"), encoding=enc,
                                         congestion_control=zenoh.CongestionControl.BLOCK)
             pub_s = s.declare_publisher(key(self.bridge, "status"), encoding=enc)
-            for r in s.get(key(self.bridge, "meta"), timeout=0.5):
-                if r.ok:
-                    rec.write(key(self.bridge, "meta"), "BridgeMeta", r.ok.payload.to_bytes(),
-                              time.time_ns())
+            def ask_meta():  # recorded, so that the file is self-describing
+                for r in s.get(key(self.bridge, "meta"), timeout=0.3):
+                    if r.ok:
+                        rec.write(key(self.bridge, "meta"), "BridgeMeta",
+                                  r.ok.payload.to_bytes(), time.time_ns())
+                        return True
+                return False
+
+            have_meta, next_ask = ask_meta(), time.monotonic() + 1.0
             if ready is not None:
                 ready.set()
             last_status = time.monotonic()
@@ -215,6 +213,8 @@ class AssessmentNode:
             try:
                 while not self.stop_event.is_set():
                     now = time.monotonic()
+                    if not have_meta and now >= next_ask:  # until the sensors answer
+                        have_meta, next_ask = ask_meta(), now + 1.0
                     if seconds is not None and now - t_start >= seconds:
                         break
                     if crossings is not None and len(self.results) >= crossings:
@@ -228,6 +228,8 @@ class AssessmentNode:
                         item = self.q.get(timeout=0.05)
                     except queue.Empty:
                         continue
+                    if not have_meta and item[0] in ("strain", "axles"):  # sensors are up
+                        have_meta, next_ask = ask_meta(), time.monotonic() + 1.0
                     t0 = time.monotonic()
                     self._process(item, rec, pub_a)
                     self.busy_s += time.monotonic() - t0
@@ -243,6 +245,42 @@ class AssessmentNode:
                 pub_s.undeclare()
                 if rr is not None:
                     rr.close()
+        return self.summary(time.monotonic() - t_start)
+
+    def _open_view(self):
+        self.rr = None
+        if self.rrd_path is not None:
+            from assess.io.rerun_log import RerunLog
+
+            m = self.assessor.model
+            self.rr = RerunLog("spanwise", self.gauge_names, m.gauge_x, m.beam.span,
+                               path=self.rrd_path, recording_id=f"{self.bridge}-node",
+                               **self.rerun_opts)
+        return self.rr
+
+    def run_offline(self, items, meta: bytes | None = None) -> dict:
+        """The node without a network: ``items`` are (stream, payload, t_ns) in recorded
+        order; every input and output goes to the MCAP file and the view as in :meth:`run`
+        (the same per-message logic, so the same assessments)."""
+        from assess.io.recording import Recorder
+        from assess.io.zenoh_session import key
+
+        t_start = time.monotonic()
+        rr = self._open_view()
+        try:
+            with Recorder(self.mcap_path, metadata={"bridge": self.bridge,
+                                                    "process": "assess"}) as rec:
+                if meta is not None:
+                    rec.write(key(self.bridge, "meta"), "BridgeMeta", meta, 0)
+                for stream, data, t_ns in items:
+                    if stream not in STREAMS:
+                        continue
+                    t0 = time.monotonic()
+                    self._process((stream, data, int(t_ns), t0), rec, None)
+                    self.busy_s += time.monotonic() - t0
+        finally:
+            if rr is not None:
+                rr.close()
         return self.summary(time.monotonic() - t_start)
 
     def _process(self, item, rec, pub_a) -> None:
@@ -301,8 +339,11 @@ class AssessmentNode:
         for r in results:
             self.compute_s.append(time.monotonic() - t0)
             payload = assessment_message(self.bridge, r)
-            pub_a.put(payload)
-            now_ns = time.time_ns()
+            if pub_a is not None:
+                pub_a.put(payload)
+                now_ns = time.time_ns()
+            else:  # offline: the data's own clock, so that a rerun writes the same file
+                now_ns = _ns(r.exit_s[-1])
             rec.write(key(self.bridge, "assessment"), "Assessment", payload, now_ns)
             t_exit = self._exit_wall.pop(_ns(r.exit_s[-1]), None)
             if t_exit is not None:

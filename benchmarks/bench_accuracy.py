@@ -43,7 +43,7 @@ CALIBRATION_SEEDS = (5, 6, 7, 8)  # development seeds, never scored
 def crossings(road: str, noise: float, n: int, seed: int, detectors: bool = True,
               model_kw: dict | None = None, gauges: int = 7, settings=DEFAULT_SETTINGS,
               beam_change: dict | None = None, depth_scale: float = 1.0,
-              noise_assumed: float | None = None):
+              noise_assumed: float | None = None, post_s: float = 0.02):
     """Per-crossing records: estimate, truth, errors and standardized errors.
 
     ``settings`` is the truth's simulation; ``beam_change`` (factors on the beam's
@@ -69,7 +69,7 @@ def crossings(road: str, noise: float, n: int, seed: int, detectors: bool = True
             groups.append((f.entry_s, f.exit_s))
     out = []
     for (ent, ext), tr in zip(groups, truths, strict=False):
-        sel = (t >= ent[0] - 1.0) & (t <= ext[-1] + 0.1)
+        sel = (t >= ent[0] - 1.0) & (t <= ext[-1] + post_s)
         t0 = time.perf_counter()
         e = estimate_crossing(model, t[sel], y[sel], ent, ext, sd)
         wall = time.perf_counter() - t0

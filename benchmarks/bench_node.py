@@ -15,7 +15,8 @@ compete with what is measured. Then:
   the worker's busy time;
 - latency: the recording published at real time; the time from the node receiving a
   crossing's last exit event to publishing its assessment (the assessment needs ``post_s`` =
-  0.1 s of strain after the exit, then one frame of 50 ms to arrive, then the estimate).
+  0.02 s of strain after the exit, then the frame holding it (50 ms) to arrive, then the
+  estimate).
 """
 
 from __future__ import annotations

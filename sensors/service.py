@@ -112,6 +112,9 @@ def publish(items: Iterable[StreamItem], bridge: str, meta: bytes, cfg, speedup:
             if pubs["strain"].matching_status.matching:
                 break
             time.sleep(0.01)
+        # the meta as a message too, so that a recorder of spanwise/<bridge>/** keeps it even
+        # if the run is over before it thinks of asking
+        s.put(key(bridge, "meta"), meta, encoding=enc)
         start = time.monotonic()
         last_status = start
 

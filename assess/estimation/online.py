@@ -64,7 +64,7 @@ class OnlineAssessor:
     """
 
     def __init__(self, model: EstimatorModel, sample_rate: float, noise_sd: float,
-                 detectors: bool = True, pre_s: float = 1.0, post_s: float = 0.1,
+                 detectors: bool = True, pre_s: float = 1.0, post_s: float = 0.02,
                  max_gap_s: float = 1.0, buffer_s: float = 120.0):
         if not (sample_rate > 0 and math.isfinite(sample_rate)):
             raise ConfigError(f"sample rate = {sample_rate!r} Hz: must be positive")

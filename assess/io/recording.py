@@ -20,7 +20,7 @@ from mcap.writer import CompressionType, Writer
 from assess.errors import ConfigError
 from assess.wire.codec import PACKAGE, file_descriptor_set
 
-__all__ = ["Recorder", "read_messages"]
+__all__ = ["Recorder", "read_messages", "recording_is_complete", "recover"]
 
 
 class Recorder:
@@ -80,6 +80,11 @@ class Recorder:
                             sequence=self._seq[topic])
         self.messages += 1
 
+    def flush_if_due(self) -> None:
+        """Close the chunk if ``flush_s`` has passed since the last one (call when idle)."""
+        if time.monotonic() - self._last_flush >= self.flush_s:
+            self.flush()
+
     def flush(self) -> None:
         self._w.flush()  # ends the chunk: readable after a crash
         self._fh.flush()
@@ -122,3 +127,29 @@ def read_messages(path: str | Path) -> Iterator[tuple[str, str, int, bytes]]:
                 yield ch.topic, sc.name if sc else "", m.log_time, m.data
         except (McapError, ValueError, EOFError):
             return
+
+
+def recording_is_complete(path: str | Path) -> bool:
+    """Whether the file has its summary and footer (a writer that finished)."""
+    with Path(path).open("rb") as fh:
+        try:
+            return make_reader(fh).get_summary() is not None
+        except (McapError, ValueError, EOFError):
+            return False
+
+
+def recover(path: str | Path, out: str | Path) -> int:
+    """Copy every readable message of a (truncated) recording into a complete, indexed file;
+    returns the number of messages kept."""
+    src, dst = Path(path), Path(out)
+    if src.resolve() == dst.resolve():
+        raise ConfigError(f"recover: the output {dst} must differ from the input")
+    n = 0
+    with Recorder(dst, metadata={"recovered_from": src.name}) as rec:
+        for topic, schema, t_ns, data in read_messages(src):
+            if schema.startswith(PACKAGE + "."):
+                rec.write(topic, schema[len(PACKAGE) + 1:], data, t_ns)
+            else:
+                rec.write_raw(topic, data, t_ns)
+            n += 1
+    return n

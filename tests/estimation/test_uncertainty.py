@@ -61,7 +61,7 @@ def scored():
                                MeasurementModel(noise_ue=1.0), seed=seed)
         t, y, entry, exit_, truths = record_arrays(list(sim.events()))
         for (ent, ext), tr in zip(group_axles(entry, exit_), truths, strict=True):
-            sel = (t >= ent[0] - 1.0) & (t <= ext[-1] + 0.1)
+            sel = (t >= ent[0] - 1.0) & (t <= ext[-1] + 0.02)
             out.append((estimate_crossing(model, t[sel], y[sel], ent, ext, 1e-6), tr))
     return out
 

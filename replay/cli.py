@@ -1,0 +1,166 @@
+"""``spanwise replay …``, ``spanwise assess FILE`` and ``spanwise record``."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import click
+
+from assess.cli import _beam, bridge_options
+from assess.errors import ConfigError
+from assess.io.zenoh_session import DEFAULT_PORT
+
+__all__ = ["assess_cmd", "record_cmd", "replay"]
+
+MAPPING = click.option("--mapping", type=click.Path(dir_okay=False), default=None,
+                       help="TOML mapping of a CSV or TDMS file's channels (docs/REPLAY.md).")
+
+
+@click.group()
+def replay():
+    """Recorded or synthetic gauge data back through the pipeline."""
+
+
+@replay.command("info")
+@click.argument("file", type=click.Path(dir_okay=False))
+@MAPPING
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
+def info_cmd(file, mapping, as_json):
+    """What a recording holds: bridge, gauges, time span, streams, crossings, gaps."""
+    from replay.offline import describe
+    from replay.readers import read_file
+
+    d = describe(read_file(file, mapping))
+    if as_json:
+        click.echo(json.dumps(d))
+        return
+    click.echo(f"{d['source']}: bridge {d['bridge']!r}, span {d['span_m']} m, "
+               f"{len(d['gauges'])} gauges at {d['sample_rate_hz']} Hz")
+    click.echo("  gauges: " + ", ".join(f"{k} {v:.2f} m" for k, v in d["gauges"].items()))
+    click.echo(f"  {d['duration_s']:.1f} s of data, {d['samples']} samples; messages: "
+               + ", ".join(f"{k} {v}" for k, v in d["messages"].items()))
+    click.echo(f"  crossings: {d['crossings_by_detectors']} by the axle detectors, "
+               f"{d['crossings_by_truth']} in the truth stream, {d['assessments']} assessed")
+    click.echo(f"  frames: {d['frames_undecodable']} undecodable, {d['frames_lost']} lost "
+               f"(sequence gaps), {d['time_gaps']} time gaps, {d['restarts']} restarts")
+    for n in d["notes"]:
+        click.echo(f"  note: {n}")
+
+
+@replay.command("play")
+@click.argument("file", type=click.Path(dir_okay=False))
+@MAPPING
+@click.option("--speed", type=float, default=1.0, show_default=True,
+              help="Times real time.")
+@click.option("--as-fast-as-possible", "afap", is_flag=True, help="No pacing.")
+@click.option("--from", "t_from", type=float, default=None,
+              help="Start this many s into the recording.")
+@click.option("--to", "t_to", type=float, default=None,
+              help="Stop this many s into the recording.")
+@click.option("--loop", "loops", type=int, default=1, show_default=True,
+              help="Play it this many times.")
+@click.option("--listen", default=f"tcp/127.0.0.1:{DEFAULT_PORT}", show_default=True,
+              help="Zenoh endpoint to listen on (loopback by default).")
+@click.option("--zenoh-config", type=click.Path(dir_okay=False), default=None,
+              help="Zenoh JSON5 configuration.")
+@click.option("--wait-subscriber", type=float, default=10.0, show_default=True,
+              help="Wait up to this many s for a strain subscriber.")
+def play_cmd(file, mapping, speed, afap, t_from, t_to, loops, listen, zenoh_config,
+             wait_subscriber):
+    """Publish a recording over Zenoh with its own timing, as if the bridge were live."""
+    from assess.io.zenoh_session import make_config
+    from replay.player import play
+    from replay.readers import read_file
+
+    rec = read_file(file, mapping)
+    cfg = make_config(listen=[listen] if not zenoh_config else (), config_file=zenoh_config)
+    t = time.perf_counter()
+    c = play(rec, cfg, None if afap else speed, t_from, t_to, loops, wait_subscriber)
+    click.echo(f"played {c['strain']} strain frames, {c['axles']} axle events, "
+               f"{c['truth']} truths of bridge {rec.bridge!r} in {time.perf_counter() - t:.1f} s"
+               f" ({c['late']} late)")
+
+
+@replay.command("recover")
+@click.argument("file", type=click.Path(dir_okay=False))
+@click.option("--out", "out_file", type=click.Path(dir_okay=False), default=None,
+              help="Indexed copy to write [default: FILE with .recovered.mcap].")
+def recover_cmd(file, out_file):
+    """Make a truncated recording (a killed recorder) a complete, indexed file."""
+    from assess.io.recording import recording_is_complete, recover
+
+    p = Path(file)
+    if not p.exists():
+        raise ConfigError(f"recording {p}: not found")
+    out = Path(out_file) if out_file else p.with_suffix(".recovered.mcap")
+    was = "complete" if recording_is_complete(p) else "truncated"
+    n = recover(p, out)
+    click.echo(f"{p} ({was}): {n} messages recovered into {out}")
+
+
+@click.command("assess")
+@click.argument("file", type=click.Path(dir_okay=False))
+@MAPPING
+@bridge_options
+@click.option("--noise", type=float, default=1.0, show_default=True,
+              help="Strain noise of the gauges, microstrain RMS.")
+@click.option("--no-detectors", is_flag=True,
+              help="Find crossings in the strains even if axle events are recorded.")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
+              help="Folder for crossings.csv/json, assess.mcap, assess.rrd "
+                   "[default: runs/assess-<file>].")
+@click.option("--no-rerun", is_flag=True, help="No .rrd view.")
+@click.option("--json", "as_json", is_flag=True, help="Print the crossings as JSON.")
+def assess_cmd(file, mapping, span, mass_per_length, youngs_modulus, inertia, damping,
+               bridge_file, noise, no_detectors, out_dir, no_rerun, as_json):
+    """Assess every crossing of a recording, no network: the live node's answer."""
+    from replay.offline import assess_recording, result_row
+    from replay.readers import read_file
+
+    rec = read_file(file, mapping)
+    given = any(v is not None for v in (span, mass_per_length, youngs_modulus, inertia,
+                                        damping, bridge_file))
+    beam = _beam(span, mass_per_length, youngs_modulus, inertia, damping, bridge_file) \
+        if given else None
+    out = Path(out_dir) if out_dir else Path("runs") / f"assess-{Path(file).stem}"
+    t = time.perf_counter()
+    summary, results = assess_recording(rec, out, beam, noise,
+                                        False if no_detectors else None, not no_rerun)
+    if as_json:
+        click.echo(json.dumps([result_row(r) for r in results]))
+        return
+    for r in results:
+        e = r.estimate
+        click.echo(f"crossing {r.crossing:3d}  {e.speed * 3.6:5.1f} km/h  GVW "
+                   f"{e.gross_weight / 1e3:6.1f} kN  DAF {e.daf:.4f}  FDAF {e.fdaf:.4f} +- "
+                   f"{1.96 * e.fdaf_sd:.4f}  COP {e.cop:5.2f} m  FDAF/DAF "
+                   f"{e.safety_coefficient:.4f}")
+    for n in summary["notes"]:
+        click.echo(f"note: {n}")
+    click.echo(f"{summary['crossings']} crossings in {time.perf_counter() - t:.1f} s; "
+               f"{summary['frames_rejected']} frames rejected; results in {summary['csv']}")
+
+
+@click.command("record")
+@click.option("--name", "bridge_name", default="bridge1", show_default=True,
+              help="Bridge name: records spanwise/<name>/**.")
+@click.option("--out", "out_file", type=click.Path(dir_okay=False), required=True,
+              help="MCAP file to write.")
+@click.option("--connect", default=f"tcp/127.0.0.1:{DEFAULT_PORT}", show_default=True,
+              help="Zenoh endpoint to connect to.")
+@click.option("--zenoh-config", type=click.Path(dir_okay=False), default=None,
+              help="Zenoh JSON5 configuration.")
+@click.option("--seconds", type=float, default=None, help="Stop after this many s.")
+def record_cmd(bridge_name, out_file, connect, zenoh_config, seconds):
+    """Record every stream of a bridge from Zenoh to MCAP (flushed every second)."""
+    from assess.io.zenoh_session import make_config
+    from replay.player import record_bridge
+
+    cfg = make_config(connect=[connect] if not zenoh_config else (), config_file=zenoh_config)
+    try:
+        c = record_bridge(cfg, bridge_name, out_file, seconds)
+    except KeyboardInterrupt:
+        c = {}
+    click.echo(f"{out_file}: " + (", ".join(f"{k} {v}" for k, v in c.items()) or "stopped"))

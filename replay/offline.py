@@ -1,0 +1,131 @@
+"""The node's assessment run straight on a recording: no network, the same answer.
+
+:func:`assess_recording` feeds a :class:`~replay.readers.Recording` through the node's own
+per-message logic (:meth:`assess.node.AssessmentNode.run_offline`), so a recording of a live
+run gives, bit for bit, the assessments the live node published. It writes the per-crossing
+results (CSV and JSON), an MCAP of inputs and outputs, and a .rrd view.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+from assess.errors import ConfigError
+from replay.readers import Recording
+
+__all__ = ["RESULT_FIELDS", "assess_recording", "describe", "result_row"]
+
+RESULT_FIELDS = ("crossing", "detection", "t_first_entry_s", "t_last_exit_s", "speed_kmh",
+                 "axles", "gvw_kN", "gvw_sd_kN", "daf", "daf_sd", "fdaf", "fdaf_sd", "cop_m",
+                 "cop_low_m", "cop_high_m", "safety_coefficient", "safety_sd",
+                 "static_cop_m", "max_total_kNm", "force_sd_kN")
+
+
+def result_row(r) -> dict:
+    e = r.estimate
+    return {"crossing": r.crossing, "detection": r.detection,
+            "t_first_entry_s": float(r.entry_s[0]), "t_last_exit_s": float(r.exit_s[-1]),
+            "speed_kmh": e.speed * 3.6, "axles": int(r.entry_s.size),
+            "gvw_kN": e.gross_weight / 1e3, "gvw_sd_kN": e.gross_weight_sd / 1e3,
+            "daf": e.daf, "daf_sd": e.daf_sd, "fdaf": e.fdaf, "fdaf_sd": e.fdaf_sd,
+            "cop_m": e.cop, "cop_low_m": e.cop_interval[0], "cop_high_m": e.cop_interval[1],
+            "safety_coefficient": e.safety_coefficient, "safety_sd": e.safety_sd,
+            "static_cop_m": e.static_cop, "max_total_kNm": e.max_total / 1e3,
+            "force_sd_kN": e.force_sd / 1e3}
+
+
+def _beam_from_meta(meta):
+    from assess.model import Beam
+
+    try:
+        return Beam(span=meta.span_m, mass_per_length=meta.mass_per_length_kg_m,
+                    youngs_modulus=meta.youngs_modulus_Pa, inertia=meta.inertia_m4,
+                    damping=meta.damping, name=f"{meta.span_m:g} m beam (from the recording)")
+    except ValueError as exc:
+        raise ConfigError(f"the recording's bridge metadata is incomplete ({exc}); give "
+                          f"--span or --bridge") from None
+
+
+def assess_recording(rec: Recording, out_dir, beam=None, noise_ue: float = 1.0,
+                     detectors: bool | None = None, rerun: bool = True, on_result=None):
+    """Assess every crossing of a recording; returns (summary, results)."""
+    from assess.node import AssessmentNode, assessor_for
+
+    meta = rec.meta_message()
+    if meta is None:
+        raise ConfigError(f"recording {rec.source}: no bridge metadata (gauge sections, depth, "
+                          f"sample rate); record with the sensors' meta or give a mapping")
+    beam = beam or _beam_from_meta(meta)
+    if abs(beam.span - meta.span_m) > 1e-6:
+        raise ConfigError(f"span = {beam.span:g} m, but the recording describes a "
+                          f"{meta.span_m:g} m span")
+    has_axles = any(st == "axles" for st, _, _ in rec.items)
+    det = has_axles if detectors is None else detectors
+    if det and not has_axles:
+        raise ConfigError(f"recording {rec.source}: no axle-detector events; assess without "
+                          f"detectors (--no-detectors)")
+    a = assessor_for(beam, meta.gauge_x_m, meta.gauge_z_m[0], meta.sample_rate_hz, noise_ue,
+                     detectors=det)
+    out = Path(out_dir)
+    node = AssessmentNode(None, rec.bridge or meta.bridge, a, list(meta.gauge_names), out,
+                          rerun=rerun, name="assess", on_result=on_result)
+    items = rec.items if det else [it for it in rec.items if it[0] != "axles"]
+    summary = node.run_offline(items, rec.meta)
+    rows = [result_row(r) for r in node.results]
+    with (out / "crossings.csv").open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(RESULT_FIELDS))
+        w.writeheader()
+        w.writerows(rows)
+    (out / "crossings.json").write_text(json.dumps(
+        {"source": rec.source, "bridge": node.bridge, "crossings": rows,
+         "characteristic": {k: {"value": c.value, "low": c.low, "high": c.high}
+                            for k, c in (node.results[-1].characteristic.items()
+                                         if node.results else [])},
+         "counters": {k: v for k, v in summary.items() if isinstance(v, int | float)}},
+        indent=1, default=float))
+    return summary | {"csv": str(out / "crossings.csv"), "notes": rec.notes}, node.results
+
+
+def describe(rec: Recording) -> dict:
+    """What a recording holds: bridge, gauges, time span, counts, crossings, gaps."""
+    from assess.wire import WireError, decode
+
+    meta = rec.meta_message()
+    counts = rec.counts()
+    ts = sorted(t for (st, _, _), t in zip(rec.items, rec.data_times(), strict=True)
+                if st in ("strain", "axles", "truth")) or [t for _, _, t in rec.items]
+    frames, bad, gaps, lost, restarts = [], 0, 0, 0, 0
+    last_seq, last_end = None, None
+    for st, d, _ in rec.items:
+        if st != "strain":
+            continue
+        try:
+            f = decode("StrainFrame", d)
+        except WireError:
+            bad += 1
+            continue
+        if last_seq is not None:
+            if f.seq <= last_seq:
+                restarts += 1
+            elif f.seq > last_seq + 1:
+                lost += f.seq - last_seq - 1
+            if last_end is not None and f.t0_ns - last_end > 1.5e9 / f.sample_rate_hz:
+                gaps += 1
+        last_seq = f.seq
+        last_end = f.t0_ns + int(round((f.n_samples - 1) * 1e9 / f.sample_rate_hz))
+        frames.append(f.n_samples)
+    entries = sorted(decode("AxleEvent", d).t_ns for st, d, _ in rec.items
+                     if st == "axles" and decode("AxleEvent", d).detector == "entry")
+    vehicles = sum(1 for i, t in enumerate(entries) if i == 0 or t - entries[i - 1] > 1e9)
+    return {"source": rec.source, "bridge": rec.bridge or (meta.bridge if meta else ""),
+            "span_m": meta.span_m if meta else None,
+            "gauges": dict(zip(meta.gauge_names, meta.gauge_x_m, strict=False)) if meta
+            else {}, "sample_rate_hz": meta.sample_rate_hz if meta else None,
+            "start_ns": ts[0], "end_ns": ts[-1], "duration_s": (ts[-1] - ts[0]) / 1e9,
+            "messages": counts, "samples": int(sum(frames)),
+            "crossings_by_detectors": vehicles, "crossings_by_truth": counts.get("truth", 0),
+            "assessments": counts.get("assessment", 0), "frames_undecodable": bad,
+            "frames_lost": lost, "time_gaps": gaps, "restarts": restarts,
+            "truncated": rec.truncated, "notes": rec.notes}

@@ -1,0 +1,382 @@
+"""Recorded gauge data as the frames the live stream carries: MCAP, CSV with a mapping, TDMS.
+
+Every reader returns a :class:`Recording`: the bridge's metadata (a ``BridgeMeta`` message,
+as the sensors' queryable answers it) and the stream's messages in time order as
+(stream, payload, t_ns), so that replaying, assessing offline and inspecting a file all
+follow one path whatever the source.
+
+- MCAP: the project's own recordings (self-describing: the metadata travels inside). A
+  truncated file (a killed writer) is read up to its last complete chunk and says so.
+- CSV: one column per strain channel and a time column (or a sample rate), described by a
+  small TOML mapping file::
+
+      [bridge]
+      name = "bridge1"
+      span_m = 25.0                  # or: file = "bridge_25m.toml"
+      [time]
+      column = "t_s"                 # seconds; or: sample_rate_hz = 1000.0
+      [[channel]]
+      column = "SG1"                 # the CSV header
+      x_m = 8.33                     # section, m from the left support
+      depth_m = 0.74                 # below the neutral axis, m
+      unit = "microstrain"           # or "strain"
+      [axles]                        # optional: axle-detector passages
+      file = "axles.csv"             # columns t_s, detector (entry | exit)
+
+- TDMS (National Instruments, through npTDMS): the same mapping, with ``group`` and
+  ``channel`` names instead of ``column``; the sample rate from ``wf_increment`` unless the
+  mapping gives one.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from assess.errors import ConfigError
+from assess.wire import StrainBlock, WireError, decode, encode, encode_strain
+
+__all__ = ["Recording", "read_csv", "read_file", "read_mcap", "read_tdms"]
+
+STREAMS = ("strain", "axles", "truth", "status", "assessment", "meta")
+
+
+@dataclass
+class Recording:
+    """A bridge's recorded streams. ``items`` are (stream, payload, t_ns) in time order."""
+
+    source: str
+    meta: bytes | None
+    items: list[tuple[str, bytes, int]]
+    bridge: str = ""
+    truncated: bool = False
+    notes: list[str] = field(default_factory=list)  # what a reader dropped or repaired
+
+    def meta_message(self):
+        return None if self.meta is None else decode("BridgeMeta", self.meta)
+
+    def data_times(self) -> list[int]:
+        """Each item's time on the data's own clock, ns: a strain frame's last sample, an
+        axle passage, a crossing's exit; other messages keep their log time. (A live
+        recorder logs arrival times, so this is what replaying at real time should follow.)"""
+        return [data_time(st, d, t) for st, d, t in self.items]
+
+    def counts(self) -> dict[str, int]:
+        out: dict[str, int] = {}
+        for st, _, _ in self.items:
+            out[st] = out.get(st, 0) + 1
+        return out
+
+
+def data_time(stream: str, data: bytes, log_time_ns: int) -> int:
+    """The data clock's time of one message, ns (its log time if it does not decode)."""
+    try:
+        if stream == "strain":
+            m = decode("StrainFrame", data)
+            return m.t0_ns + int(round((max(m.n_samples, 1) - 1) * 1e9 / m.sample_rate_hz))
+        if stream == "axles":
+            return decode("AxleEvent", data).t_ns
+        if stream == "truth":
+            return decode("Truth", data).t_exit_ns
+    except (WireError, ZeroDivisionError):
+        pass
+    return int(log_time_ns)
+
+
+def read_file(path: str | Path, mapping: str | Path | None = None) -> Recording:
+    """A recording by its extension: .mcap, .csv (needs ``mapping``) or .tdms (needs it)."""
+    p = Path(path)
+    if not p.exists():
+        raise ConfigError(f"recording {p}: not found")
+    ext = p.suffix.lower()
+    if ext == ".mcap":
+        return read_mcap(p)
+    if ext in (".csv", ".tdms"):
+        if mapping is None:
+            raise ConfigError(f"recording {p}: a {ext} file needs --mapping FILE.toml (which "
+                              f"channel is which section, units, time)")
+        return read_csv(p, mapping) if ext == ".csv" else read_tdms(p, mapping)
+    raise ConfigError(f"recording {p}: unknown kind {ext!r}; allowed are .mcap, .csv, .tdms")
+
+
+def read_mcap(path: str | Path) -> Recording:
+    """One of the project's MCAP recordings (complete or truncated)."""
+    from assess.io.recording import read_messages, recording_is_complete
+
+    p = Path(path)
+    meta, items, bridge, notes = None, [], "", []
+    other = 0
+    for topic, _, t_ns, data in read_messages(p):
+        parts = topic.split("/")
+        if len(parts) < 3 or parts[0] != "spanwise":
+            other += 1
+            continue
+        stream = "/".join(parts[2:])
+        bridge = bridge or parts[1]
+        if stream == "meta":
+            meta = meta or data
+            continue
+        if stream in STREAMS:
+            items.append((stream, data, int(t_ns)))
+        else:
+            other += 1
+    if other:
+        notes.append(f"{other} messages on other topics (not replayed)")
+    truncated = not recording_is_complete(p)
+    if truncated:
+        notes.append("the file is truncated (a killed writer): read up to its last complete "
+                     "chunk; `spanwise replay recover` writes an indexed copy")
+    items.sort(key=lambda it: it[2])
+    if not items:
+        raise ConfigError(f"recording {p}: no spanwise messages in it")
+    if meta is not None:
+        try:
+            decode("BridgeMeta", meta)
+        except WireError as exc:
+            raise ConfigError(f"recording {p}: its bridge metadata cannot be read ({exc})") \
+                from None
+    return Recording(str(p), meta, items, bridge, truncated, notes)
+
+
+# -- CSV and TDMS through a mapping -------------------------------------------------------------
+def _mapping(path: str | Path) -> dict:
+    p = Path(path)
+    try:
+        with p.open("rb") as fh:
+            m = tomllib.load(fh)
+    except FileNotFoundError:
+        raise ConfigError(f"mapping {p}: not found") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"mapping {p}: not valid TOML ({exc})") from None
+    for k in ("bridge", "channel"):
+        if k not in m:
+            raise ConfigError(f"mapping {p}: no [{k}] table")
+    return m
+
+
+def _span(m: dict, where: Path) -> tuple[float, object]:
+    from assess.io.config import load_bridge
+    from assess.model import beam_preset
+
+    b = m["bridge"]
+    if "file" in b:
+        beam = load_bridge(where.parent / b["file"])
+    elif "span_m" in b:
+        try:
+            beam = beam_preset(float(b["span_m"]))
+        except (ConfigError, KeyError, ValueError):
+            raise ConfigError(f"mapping {where}: [bridge] span_m = {b['span_m']!r}: not a "
+                              f"preset span (15, 25, 35, 70 m); give file = BRIDGE.toml") \
+                from None
+    else:
+        raise ConfigError(f"mapping {where}: [bridge] needs span_m or file")
+    return beam.span, beam
+
+
+_UNITS = {"microstrain": 1e-6, "ue": 1e-6, "strain": 1.0}
+
+
+def _channels(m: dict, where: Path, span: float, key: str) -> list[dict]:
+    out = []
+    for i, c in enumerate(m["channel"]):
+        name = c.get(key) if key != "tdms" else (c.get("group"), c.get("channel"))
+        if name is None or name == (None, None):
+            raise ConfigError(f"mapping {where}: channel {i + 1} has no "
+                              f"{'column' if key != 'tdms' else 'group and channel'}")
+        try:
+            x = float(c["x_m"])
+            z = float(c["depth_m"])
+        except (KeyError, TypeError, ValueError):
+            raise ConfigError(f"mapping {where}: channel {name!r} needs numeric x_m and "
+                              f"depth_m (m)") from None
+        if not 0.0 < x < span:
+            raise ConfigError(f"mapping {where}: channel {name!r} at x_m = {x:g} m is "
+                              f"outside the span (0, {span:g}) m")
+        if not z > 0:
+            raise ConfigError(f"mapping {where}: channel {name!r} depth_m = {z:g} m: must "
+                              f"be > 0 (below the neutral axis)")
+        unit = str(c.get("unit", "microstrain")).lower()
+        if unit not in _UNITS:
+            raise ConfigError(f"mapping {where}: channel {name!r} unit = {unit!r}: allowed "
+                              f"are {', '.join(_UNITS)}")
+        out.append({"name": name, "x": x, "z": z, "scale": _UNITS[unit],
+                    "label": c.get("label", f"g{i + 1:02d}")})
+    if not out:
+        raise ConfigError(f"mapping {where}: no [[channel]]")
+    return out
+
+
+def _check_times(t: np.ndarray, where: str) -> float:
+    """Sorted, unique, uniform sample times; returns the sample rate."""
+    if t.size < 2:
+        raise ConfigError(f"{where}: fewer than 2 samples")
+    d = np.diff(t)
+    bad = np.flatnonzero(d <= 0)
+    if bad.size:
+        k = int(bad[0])
+        what = "duplicate" if d[k] == 0 else "decreasing"
+        raise ConfigError(f"{where}: {what} time at row {k + 3} ({float(t[k + 1]):g} s "
+                          f"after {float(t[k]):g} s; row 1 is the header): times must "
+                          f"increase")
+    dt = float(np.median(d))
+    if np.max(np.abs(d - dt)) > 0.01 * dt:
+        k = int(np.argmax(np.abs(d - dt)))
+        raise ConfigError(f"{where}: sample interval {d[k]:g} s at row {k + 3} differs from "
+                          f"the median {dt:g} s by more than 1 %: resample to a uniform rate")
+    return 1.0 / dt
+
+
+def _from_arrays(source: str, bridge: str, beam, chans, t0_ns: int, rate: float,
+                 y: np.ndarray, axles: list[tuple[int, str]], frame: int = 50) -> Recording:
+    items = []
+    for k, i in enumerate(range(0, y.shape[0], frame)):
+        blk = StrainBlock(bridge, k + 1, t0_ns + int(round(i * 1e9 / rate)), rate,
+                          np.ascontiguousarray(y[i:i + frame], np.float32))
+        t_last = blk.t0_ns + int(round((blk.strain.shape[0] - 1) * 1e9 / rate))
+        items.append(("strain", encode_strain(blk), t_last))
+    for n, (t_ns, det) in enumerate(axles, start=1):
+        items.append(("axles", encode("AxleEvent", bridge=bridge, seq=n, t_ns=t_ns,
+                                      detector=det, x_m=0.0 if det == "entry" else beam.span),
+                      t_ns))
+    items.sort(key=lambda it: it[2])
+    meta = encode("BridgeMeta", bridge=bridge, span_m=beam.span,
+                  mass_per_length_kg_m=beam.mass_per_length,
+                  youngs_modulus_Pa=beam.youngs_modulus, inertia_m4=beam.inertia,
+                  damping=beam.damping, gauge_names=[c["label"] for c in chans],
+                  gauge_x_m=[c["x"] for c in chans], gauge_z_m=[c["z"] for c in chans],
+                  sample_rate_hz=rate, strain_unit="strain",
+                  detector_x_m=[0.0, beam.span] if axles else [],
+                  detector_names=["entry", "exit"] if axles else [], source=source)
+    return Recording(source, meta, items, bridge)
+
+
+def _axles_csv(m: dict, where: Path) -> list[tuple[int, str]]:
+    a = m.get("axles")
+    if not a:
+        return []
+    p = where.parent / a["file"]
+    out = []
+    try:
+        with p.open(newline="") as fh:
+            for k, row in enumerate(csv.DictReader(fh), start=2):
+                try:
+                    t = float(row["t_s"])
+                    det = row["detector"].strip()
+                except (KeyError, TypeError, ValueError):
+                    raise ConfigError(f"axles {p}: row {k} needs numeric t_s and a detector "
+                                      f"(entry or exit)") from None
+                if det not in ("entry", "exit") or not math.isfinite(t):
+                    raise ConfigError(f"axles {p}: row {k}: detector = {det!r}, t_s = {t!r}: "
+                                      f"allowed are entry and exit, finite seconds")
+                out.append((int(round(t * 1e9)), det))
+    except FileNotFoundError:
+        raise ConfigError(f"axles {p}: not found") from None
+    return sorted(out)
+
+
+def read_csv(path: str | Path, mapping: str | Path) -> Recording:
+    """Strain channels of a CSV export, described by a TOML mapping (module docstring)."""
+    p, mp_ = Path(path), Path(mapping)
+    m = _mapping(mp_)
+    span, beam = _span(m, mp_)
+    chans = _channels(m, mp_, span, "column")
+    tm = m.get("time", {})
+    tcol = tm.get("column")
+    if tcol is None and "sample_rate_hz" not in tm:
+        raise ConfigError(f"mapping {mp_}: [time] needs column (s) or sample_rate_hz")
+    try:
+        fh = p.open(newline="")
+    except FileNotFoundError:
+        raise ConfigError(f"recording {p}: not found") from None
+    with fh:
+        r = csv.reader(fh)
+        try:
+            header = [h.strip() for h in next(r)]
+        except StopIteration:
+            raise ConfigError(f"recording {p}: empty") from None
+        need = [c["name"] for c in chans] + ([tcol] if tcol else [])
+        missing = [n for n in need if n not in header]
+        if missing:
+            raise ConfigError(f"recording {p}: column {missing[0]!r} named by the mapping is "
+                              f"not in the header ({', '.join(header)})")
+        idx = [header.index(c["name"]) for c in chans]
+        it = header.index(tcol) if tcol else None
+        rows_t, rows_y = [], []
+        for k, row in enumerate(r, start=2):
+            if not row:
+                continue
+            try:
+                rows_y.append([float(row[i]) if row[i].strip() != "" else math.nan
+                               for i in idx])
+                if it is not None:
+                    rows_t.append(float(row[it]))
+            except (ValueError, IndexError):
+                bad = next((header[i] for i in idx + ([it] if it is not None else [])
+                            if i >= len(row) or not _is_number(row[i])), "?")
+                raise ConfigError(f"recording {p}: row {k}, column {bad!r}: not a number "
+                                  f"(empty cells are missing samples; text is not allowed)") \
+                    from None
+    y = np.array(rows_y, float) * np.array([c["scale"] for c in chans])
+    if tcol:
+        t = np.array(rows_t, float)
+        rate = _check_times(t, f"recording {p}")
+        t0 = t[0]
+    else:
+        rate, t0 = float(tm["sample_rate_hz"]), float(tm.get("start_s", 0.0))
+        if not rate > 0:
+            raise ConfigError(f"mapping {mp_}: sample_rate_hz = {rate!r}: must be > 0")
+    bridge = str(m["bridge"].get("name", p.stem))
+    return _from_arrays(str(p), bridge, beam, chans, int(round(t0 * 1e9)), rate, y,
+                        _axles_csv(m, mp_))
+
+
+def _is_number(s: str) -> bool:
+    try:
+        float(s)
+        return True
+    except ValueError:
+        return s.strip() == ""
+
+
+def read_tdms(path: str | Path, mapping: str | Path) -> Recording:
+    """Strain channels of a National Instruments TDMS file (npTDMS), through a mapping."""
+    from nptdms import TdmsFile
+
+    p, mp_ = Path(path), Path(mapping)
+    m = _mapping(mp_)
+    span, beam = _span(m, mp_)
+    chans = _channels(m, mp_, span, "tdms")
+    try:
+        f = TdmsFile.read(str(p))
+    except FileNotFoundError:
+        raise ConfigError(f"recording {p}: not found") from None
+    except Exception as exc:  # npTDMS raises its own errors for damaged files
+        raise ConfigError(f"recording {p}: not a readable TDMS file ({exc})") from None
+    cols, rates = [], []
+    for c in chans:
+        g, ch = c["name"]
+        try:
+            obj = f[g][ch]
+        except KeyError:
+            raise ConfigError(f"recording {p}: no channel {ch!r} in group {g!r}") from None
+        cols.append(np.asarray(obj[:], float) * c["scale"])
+        inc = obj.properties.get("wf_increment")
+        rates.append(1.0 / float(inc) if inc else math.nan)
+    n = min(len(c) for c in cols)
+    if any(len(c) != n for c in cols):
+        raise ConfigError(f"recording {p}: channels of different lengths "
+                          f"({', '.join(str(len(c)) for c in cols)} samples)")
+    tm = m.get("time", {})
+    rate = float(tm.get("sample_rate_hz", rates[0]))
+    if not (rate > 0 and math.isfinite(rate)):
+        raise ConfigError(f"recording {p}: no sample rate (wf_increment); give [time] "
+                          f"sample_rate_hz in the mapping")
+    t0 = float(tm.get("start_s", 0.0))
+    bridge = str(m["bridge"].get("name", p.stem))
+    return _from_arrays(str(p), bridge, beam, chans, int(round(t0 * 1e9)), rate,
+                        np.column_stack(cols), _axles_csv(m, mp_))

@@ -1,0 +1,122 @@
+"""Replay over a real Zenoh session on loopback: a live run's recording assessed offline
+gives its assessments bit for bit; playback keeps the recording's timing; the standalone
+recorder keeps every frame."""
+
+import json
+import queue
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from assess.io.recording import read_messages
+from assess.io.zenoh_session import free_port, key, make_config, open_session
+from assess.model import beam_preset
+from assess.node import AssessmentNode, assessor_for, query_meta
+from assess.wire import decode
+from replay.player import record_bridge
+from replay.readers import read_mcap
+
+EXE = str(Path(sys.executable).parent / "spanwise")
+
+
+@pytest.fixture(scope="module")
+def synthetic(tmp_path_factory):
+    p = tmp_path_factory.mktemp("rp") / "syn.mcap"
+    r = subprocess.run([EXE, "sensors", "simulate", "--name", "rp", "--gauges", "5",
+                        "--crossings", "2", "--seed", "3", "--out", str(p)],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    return p
+
+
+def test_a_live_runs_recording_assessed_offline_gives_the_same_answer(synthetic, tmp_path):
+    port = free_port()
+    play = subprocess.Popen([EXE, "replay", "play", str(synthetic), "--as-fast-as-possible",
+                             "--listen", f"tcp/127.0.0.1:{port}", "--wait-subscriber", "60"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        cfg = make_config(connect=[f"tcp/127.0.0.1:{port}"])
+        meta = query_meta(cfg, "rp", timeout_s=30)
+        assert meta is not None
+        a = assessor_for(beam_preset(25), meta.gauge_x_m, meta.gauge_z_m[0],
+                         meta.sample_rate_hz, 1.0)
+        node = AssessmentNode(cfg, "rp", a, list(meta.gauge_names), tmp_path / "live",
+                              rerun=False)
+        summary = node.run(seconds=120)
+        assert play.wait(timeout=60) == 0
+    finally:
+        if play.poll() is None:
+            play.kill()
+            play.wait()
+    assert summary["crossings"] == 2
+    live = [decode("Assessment", d) for t, _, _, d in read_messages(node.mcap_path)
+            if t == "spanwise/rp/assessment"]
+    r = subprocess.run([EXE, "assess", str(node.mcap_path), "--out", str(tmp_path / "off"),
+                        "--json"], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    offline = json.loads(r.stdout)
+    assert len(offline) == len(live) == 2
+    for o, m in zip(offline, live, strict=True):
+        # JSON keeps a double exactly: bit for bit
+        assert (o["fdaf"], o["daf"], o["cop_m"], o["safety_coefficient"]) == \
+            (m.fdaf, m.daf, m.cop_m, m.safety_coefficient)
+        assert o["gvw_kN"] == m.gvw_N / 1e3
+    assert (tmp_path / "off" / "crossings.csv").exists()
+    assert (tmp_path / "off" / "assess.rrd").exists()
+
+
+def test_playback_at_real_time_keeps_the_timing_within_1_percent(synthetic):
+    got = queue.Queue()
+    port = free_port()
+    p = subprocess.Popen([EXE, "replay", "play", str(synthetic), "--speed", "1", "--from", "1",
+                          "--to", "4", "--listen", f"tcp/127.0.0.1:{port}",
+                          "--wait-subscriber", "30"],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        with open_session(make_config(connect=[f"tcp/127.0.0.1:{port}"])) as s:
+            sub = s.declare_subscriber(key("rp", "strain"), lambda smp: got.put(
+                (time.monotonic(), smp.payload.to_bytes())))
+            assert p.wait(timeout=60) == 0
+            sub.undeclare()
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+    rx = [got.get() for _ in range(got.qsize())]
+    assert len(rx) > 50
+    frames = [decode("StrainFrame", d) for _, d in rx]
+    data_s = (frames[-1].t0_ns - frames[0].t0_ns) / 1e9
+    wall_s = rx[-1][0] - rx[0][0]
+    assert data_s == pytest.approx(3.0, abs=0.06)
+    assert wall_s == pytest.approx(data_s, rel=0.01)
+
+
+def test_the_recorder_keeps_every_frame(synthetic, tmp_path):
+    port = free_port()
+    n_frames = sum(1 for t, _, _, _ in read_messages(synthetic) if t.endswith("/strain"))
+    p = subprocess.Popen([EXE, "replay", "play", str(synthetic), "--as-fast-as-possible",
+                          "--listen", f"tcp/127.0.0.1:{port}", "--wait-subscriber", "60"],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    stop, ready = threading.Event(), threading.Event()
+    out = tmp_path / "rec.mcap"
+    res = {}
+    th = threading.Thread(target=lambda: res.update(record_bridge(
+        make_config(connect=[f"tcp/127.0.0.1:{port}"]), "rp", out, stop=stop, ready=ready)))
+    th.start()
+    try:
+        assert p.wait(timeout=120) == 0
+        time.sleep(0.5)
+    finally:
+        stop.set()
+        th.join(timeout=30)
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+    assert res["strain"] == n_frames
+    rec = read_mcap(out)
+    assert rec.meta is not None and not rec.truncated
+    assert rec.counts()["strain"] == n_frames
