@@ -236,6 +236,8 @@ class AssessmentNode:
                     if until_finished and self.sensors_finished.is_set() and done_at is None:
                         done_at = time.monotonic() + 0.5  # let the last messages in
             finally:
+                if done_at is not None:  # the sensors finished: nothing more will come
+                    self._emit(self.assessor.finish(), rec, pub_a, time.monotonic())
                 self._status(pub_s, rec, "finished")
                 for sub in subs:
                     sub.undeclare()
@@ -278,6 +280,7 @@ class AssessmentNode:
                     t0 = time.monotonic()
                     self._process((stream, data, int(t_ns), t0), rec, None)
                     self.busy_s += time.monotonic() - t0
+                self._emit(self.assessor.finish(), rec, None, time.monotonic())
         finally:
             if rr is not None:
                 rr.close()
@@ -336,6 +339,11 @@ class AssessmentNode:
             self._event(None, "sensor restarted: the strain record starts again")
         if self.counters.silent_gauges and self.counters.silent_gauges != silent_before:
             self._event(None, f"{self.counters.silent_gauges} gauge(s) silent")
+        self._emit(results, rec, pub_a, t0)
+
+    def _emit(self, results, rec, pub_a, t0) -> None:
+        from assess.io.zenoh_session import key
+
         for r in results:
             self.compute_s.append(time.monotonic() - t0)
             payload = assessment_message(self.bridge, r)

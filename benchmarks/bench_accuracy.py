@@ -68,7 +68,11 @@ def crossings(road: str, noise: float, n: int, seed: int, detectors: bool = True
             f = identify_axles(t, y, g.positions, g.depth, b.span, b.flexural_rigidity, ev)
             groups.append((f.entry_s, f.exit_s))
     out = []
-    for (ent, ext), tr in zip(groups, truths, strict=False):
+    for ent, ext in groups:
+        # the truth of the crossing whose first axle entered nearest (scoring only)
+        tr = min(truths, key=lambda r: abs(r["t_enter_ns"] * 1e-9 - ent[0]))
+        if abs(tr["t_enter_ns"] * 1e-9 - ent[0]) > 1.0:
+            continue  # a detection that matches no truck
         sel = (t >= ent[0] - 1.0) & (t <= ext[-1] + post_s)
         t0 = time.perf_counter()
         e = estimate_crossing(model, t[sel], y[sel], ent, ext, sd)

@@ -73,21 +73,24 @@ def play(rec: Recording, cfg, speed: float | None, t_from=None, t_to=None, loops
 def record_bridge(cfg, bridge: str, out, seconds: float | None = None,
                   stop: threading.Event | None = None, ready: threading.Event | None = None,
                   flush_s: float = 1.0) -> dict:
-    """Record every stream of ``bridge`` (spanwise/<bridge>/**) until ``seconds`` pass or
-    ``stop`` is set; returns message counts per stream."""
+    """Record every stream of ``bridge`` (spanwise/<bridge>/**; "*" for every bridge,
+    spanwise/**) until ``seconds`` pass or ``stop`` is set; returns message counts per
+    stream."""
     from assess.io.recording import Recorder
     from assess.io.zenoh_session import key, open_session
     from assess.wire import WireError, decode
 
     names = {"strain": "StrainFrame", "axles": "AxleEvent", "truth": "Truth",
              "status": "Status", "assessment": "Assessment", "meta": "BridgeMeta"}
+    every = bridge == "*"
+    expr = "spanwise/**" if every else key(bridge, "**")
     q: queue.SimpleQueue = queue.SimpleQueue()
     stop = stop or threading.Event()
     counts: dict[str, int] = {}
     t_end = time.monotonic() + seconds if seconds else float("inf")
     with Recorder(out, flush_s=flush_s, metadata={"bridge": bridge, "process": "record"}) \
             as rec, open_session(cfg) as s:
-        sub = s.declare_subscriber(key(bridge, "**"), lambda smp: q.put(
+        sub = s.declare_subscriber(expr, lambda smp: q.put(
             (str(smp.key_expr), smp.payload.to_bytes(), time.time_ns())))
         have_meta, next_ask = False, 0.0
 
@@ -101,7 +104,7 @@ def record_bridge(cfg, bridge: str, out, seconds: float | None = None,
         if ready is not None:
             ready.set()
         while not stop.is_set() and time.monotonic() < t_end:
-            if not have_meta and time.monotonic() >= next_ask:  # until the sensors answer
+            if not have_meta and not every and time.monotonic() >= next_ask:  # until answered
                 have_meta = ask_meta()
                 next_ask = time.monotonic() + 1.0
             try:
@@ -110,7 +113,7 @@ def record_bridge(cfg, bridge: str, out, seconds: float | None = None,
                 rec.flush_if_due()
                 continue
             stream = topic.split("/", 2)[-1]
-            if not have_meta and stream != "meta":  # the sensors are up: ask them now
+            if not have_meta and not every and stream != "meta":  # the sensors are up: ask
                 have_meta = ask_meta()
                 next_ask = time.monotonic() + 1.0
             if stream == "meta":

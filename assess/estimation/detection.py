@@ -6,7 +6,8 @@ and where its axles are (free-of-axle-detector bridge weigh-in-motion):
 1. :func:`find_events` - a vehicle is on the bridge while the gauges' mean strain, smoothed
    over 0.1 s, exceeds a threshold; events closer than ``merge_s`` are one.
 2. :func:`identify_axles` - at a trial speed v, a load density p(tau) over the instants tau
-   at which load enters the span gives the static strains
+   at which load enters the span (only loads whose whole transit lies in the fitted record)
+   gives the static strains
    eps_g(t) = z / (E J) sum_m p_m G(x_g, v (t - tau_m)) (Eq. 15 with the gauge relation),
    linear in p >= 0: a non-negative least-squares fit (scipy.optimize.nnls). The speed is the
    one of least residual (a coarse scan, then a bounded scalar search), and the axles are the
@@ -72,7 +73,8 @@ class AxleFit:
 def identify_axles(t_s: np.ndarray, strain: np.ndarray, gauge_x, depth: float, span: float,
                    flexural_rigidity: float, event: tuple[float, float],
                    speed_range=(8.0, 45.0), rate_hz: float = 100.0, tau_step_s: float = 0.01,
-                   min_share: float = 0.04, cluster_gap_s: float = 0.025) -> AxleFit:
+                   min_share: float = 0.04, cluster_gap_s: float = 0.025,
+                   margin_s: float = 0.5) -> AxleFit:
     """Speed and axles of the vehicle of one event (see the module docstring).
 
     Parameters
@@ -86,6 +88,8 @@ def identify_axles(t_s: np.ndarray, strain: np.ndarray, gauge_x, depth: float, s
     tau_step_s : spacing of the load-entry instants, s.
     min_share : clusters carrying less than this share of the total load are dropped.
     cluster_gap_s : entry instants further apart than this belong to different axles, s.
+    margin_s : the record fitted runs from ``margin_s`` before the event to as much after it
+        (the vehicle's whole transit must lie inside), s.
     """
     lo, hi = speed_range
     if not 0 < lo < hi:
@@ -100,7 +104,8 @@ def identify_axles(t_s: np.ndarray, strain: np.ndarray, gauge_x, depth: float, s
     ym = np.where(fin, y, 0.0).sum(axis=1) / np.maximum(fin.sum(axis=1), 1)
     ok = fin.any(axis=1)
     tm = t_s[:n].reshape(n // k, k).mean(axis=1)
-    sel = (tm >= event[0] - span / lo) & (tm <= event[1] + span / lo)
+    t_lo, t_hi = event[0] - margin_s, event[1] + margin_s
+    sel = (tm >= t_lo) & (tm <= t_hi)
     tm, ym, ok = tm[sel], ym[sel], ok[sel]
     scale = depth / flexural_rigidity
     rows = ok.ravel()
@@ -108,7 +113,11 @@ def identify_axles(t_s: np.ndarray, strain: np.ndarray, gauge_x, depth: float, s
     norm = float(np.linalg.norm(b)) or 1.0
 
     def fit(v):
-        tau = np.arange(event[0] - span / v - 0.2, event[1] + 0.2, tau_step_s)
+        # only loads whose whole transit lies inside the window: a load partly outside it
+        # would be free to explain anything
+        tau = np.arange(t_lo, t_hi - span / v, tau_step_s)
+        if tau.size == 0:
+            return tau, np.zeros(0), 1.0
         pos = v * (tm[:, None] - tau[None, :])  # (n_t, n_tau)
         G = influence_line(xg, pos, span)  # (n_t, n_tau, n_g)
         A = (scale * np.swapaxes(G, 1, 2)).reshape(-1, tau.size)[rows]

@@ -82,6 +82,7 @@ class OnlineAssessor:
         self._exits: list[float] = []
         self._event_done_until = -math.inf
         self._scanned_until = -math.inf
+        self._final = False
 
     # -- input ---------------------------------------------------------------------------
     def _reset_record(self) -> None:
@@ -148,6 +149,16 @@ class OnlineAssessor:
         return t[sel], y[sel]
 
     # -- crossings -----------------------------------------------------------------------
+    def finish(self) -> list[CrossingResult]:
+        """The stream has ended: assess what is complete without waiting for more data (a
+        vehicle whose axles have all left; an event the record ends shortly after)."""
+        self._final = True
+        self._scanned_until = -math.inf
+        try:
+            return self.poll()
+        finally:
+            self._final = False
+
     def poll(self) -> list[CrossingResult]:
         """Assess every crossing whose data is complete."""
         out = []
@@ -169,8 +180,8 @@ class OnlineAssessor:
         if len(exits) < len(group):
             return None
         ext = exits[: len(group)]
-        closed = k < len(ent) or self.end_s >= group[-1] + self.max_gap_s
-        if not closed or self.end_s < ext[-1] + self.post_s:
+        closed = k < len(ent) or self.end_s >= group[-1] + self.max_gap_s or self._final
+        if not closed or (self.end_s < ext[-1] + self.post_s and not self._final):
             return None
         for t in group:
             self._entries.remove(t)
@@ -181,7 +192,7 @@ class OnlineAssessor:
         return self._assess(np.array(group), np.array(ext), "detectors")
 
     def _next_from_strain(self) -> CrossingResult | None:
-        if self.end_s < self._scanned_until + 0.5:  # scan the record twice a second
+        if self.end_s < self._scanned_until + 0.5 and not self._final:  # twice a second
             return None
         self._scanned_until = self.end_s
         t, y = self._record()
@@ -194,7 +205,7 @@ class OnlineAssessor:
         for ev in find_events(t, y, thr):
             if ev[0] <= self._event_done_until:
                 continue
-            if ev[1] >= t[-1] - 1.0:  # may still be going on
+            if ev[1] >= t[-1] - 1.0 and not self._final:  # may still be going on
                 return None
             self._event_done_until = ev[1]
             try:
