@@ -136,7 +136,15 @@ class RerunLog:
         self.rec.log("events", rr.TextLog(text, level=getattr(rr.TextLogLevel, level)))
         self.rec.reset_time()
 
-    def close(self) -> None:
-        """Flush and close the recording (the viewer, if any, keeps running)."""
+    def close(self, stop_viewer: bool = False) -> None:
+        """Flush and close the recording; the viewer, if any, keeps running unless
+        ``stop_viewer``."""
         self.rec.flush()
         self.rec.disconnect()
+        if stop_viewer and self.viewer is not None:
+            self.viewer.terminate()
+            try:
+                self.viewer.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                self.viewer.kill()
+                self.viewer.wait()
