@@ -203,3 +203,144 @@ def tail_cmd(bridge_name, connect, zenoh_config, count, seconds, as_json):
         sub.undeclare()
         alive.undeclare()
     click.echo(f"received {counters['ok']} messages, rejected {counters.rejected}", err=True)
+
+
+def _gauge_range(text: str) -> int:
+    try:
+        a, b = (int(v) for v in text.split(":")) if ":" in text else (1, int(text))
+    except ValueError:
+        raise ConfigError(f"gauges = {text!r}: a count or a range like 1:12") from None
+    if not 1 <= a <= b <= 40:
+        raise ConfigError(f"gauges = {text!r}: need 1 <= first <= last <= 40")
+    return b
+
+
+def _zones(text: str | None):
+    if not text:
+        return ()
+    out = []
+    for part in text.split(","):
+        try:
+            a, b = (float(v) for v in part.split(":"))
+        except ValueError:
+            raise ConfigError(f"zones = {text!r}: comma-separated start:end in m, e.g. "
+                              f"2:10,15:23") from None
+        out.append((a, b))
+    return tuple(out)
+
+
+@click.command("place")
+@click.option("--span", type=click.Choice(["15", "25", "35", "70"]), default="25",
+              show_default=True, help="Preset span, m (Tables 2, 4).")
+@click.option("--gauges", "gauge_range", default="1:12", show_default=True,
+              help="Gauge counts to plan, first:last (layouts grow from 1).")
+@click.option("--road", type=click.Choice(["smooth", *ISO_CLASSES], case_sensitive=False),
+              default="A", show_default=True, help="The bridge's road.")
+@click.option("--traffic", type=click.Choice(["fleet"]), default="fleet", show_default=True,
+              help="Trucks and speeds from Table 8.")
+@click.option("--noise", type=float, default=1.0, show_default=True,
+              help="Gauge noise, microstrain RMS.")
+@click.option("--crossings", type=int, default=24, show_default=True,
+              help="Simulated crossings every layout is scored on.")
+@click.option("--step", type=float, default=1.25, show_default=True,
+              help="Spacing of the candidate sections, m.")
+@click.option("--zones", default=None, help="Allowed zones, m: start:end[,start:end...].")
+@click.option("--min-spacing", type=float, default=0.0, show_default=True,
+              help="Least distance between gauges, m.")
+@click.option("--require-mid", is_flag=True, help="Every layout has a mid-span gauge.")
+@click.option("--objective", type=click.Choice(["fdaf", "safety", "moment"]), default="fdaf",
+              show_default=True, help="RMS error minimized: FDAF, FDAF/DAF or max moment.")
+@click.option("--seed", type=int, default=7, show_default=True, help="Seed.")
+@click.option("--workers", type=int, default=None, help="Local processes [default: cores].")
+@click.option("--scheduler", default=None, help="Dask scheduler address (tcp://127.0.0.1:8786).")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default="out/place",
+              show_default=True, help="Folder for placement.csv and placement.png.")
+def place(span, gauge_range, road, traffic, noise, crossings, step, zones, min_spacing,
+          require_mid, objective, seed, workers, scheduler, out_dir):
+    """How many gauges, and where: the best layout per gauge count against the paper's rule."""
+    import csv
+    from pathlib import Path
+
+    from sensors.placement import (
+        PlacementSpec,
+        baseline_layouts,
+        plan,
+        score_layouts,
+        with_baselines,
+    )
+
+    t0 = time.perf_counter()
+    n_max = _gauge_range(gauge_range)
+    n_min = int(gauge_range.split(":")[0]) if ":" in gauge_range else 1
+    spec = with_baselines(PlacementSpec(float(span), road.upper() if road.lower() != "smooth"
+                                        else "smooth", crossings, noise, step, _zones(zones),
+                                        min_spacing, require_mid, objective, seed), n_max)
+    best = plan(spec, n_max, workers=workers, scheduler=scheduler)
+    base = {}
+    lays = [(n, name, lay) for n in range(1, n_max + 1)
+            for name, lay in baseline_layouts(spec.span, n).items()]
+    for (n, name, _), row in zip(lays, score_layouts(spec, [lay for _, _, lay in lays],
+                                                     workers, scheduler), strict=True):
+        base[(n, name)] = row
+    key = {"fdaf": "fdaf_rms", "safety": "safety_pct_rms", "moment": "moment_pct_rms"}[objective]
+    unit = "" if objective == "fdaf" else " %"
+    click.echo(f"{span} m span, class {road} road, fleet, {noise:g} microstrain, {crossings} "
+               f"crossings; RMS error of {objective}{unit} (FDAF/DAF RMS in brackets)")
+    click.echo(f"{'n':>2}  {'best':>16}  {'second third':>16}  {'even over span':>16}  layout (m)")
+    rows = []
+    for r in best:
+        n = r["gauges"]
+        if n < n_min:
+            continue
+        third = base[(n, "second third (paper)")]
+        whole = base[(n, "even over the span")]
+        click.echo(f"{n:2d}  {r[key]:8.4f} ({r['safety_pct_rms']:5.3f})  "
+                   f"{third[key]:8.4f} ({third['safety_pct_rms']:5.3f})  "
+                   f"{whole[key]:8.4f} ({whole['safety_pct_rms']:5.3f})  {r['layout']}")
+        rows.append({"gauges": n, "best_layout": r["layout"], **{f"best_{k}": v for k, v in
+                                                                 r.items() if k.endswith(
+                                                                     ("_rms", "_p95"))},
+                     "second_third": third[key], "even_span": whole[key]})
+    if (1, "mid-span only") in base:
+        m = base[(1, "mid-span only")]
+        click.echo(f"mid-span only: {m[key]:.4f} ({m['safety_pct_rms']:.3f})")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    with (out / "placement.csv").open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    _placement_plot(out / "placement.png", spec, best, base, key, objective + unit)
+    click.echo(f"{out / 'placement.csv'}, {out / 'placement.png'} "
+               f"({time.perf_counter() - t0:.0f} s)")
+
+
+def _placement_plot(path, spec, best, base, key, label):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.2))
+    n = [r["gauges"] for r in best]
+    a1.plot(n, [r[key] for r in best], "o-", label="best found")
+    a1.plot(n, [base[(k, "second third (paper)")][key] for k in n], "s--",
+            label="evenly over the second third (paper)")
+    a1.plot(n, [base[(k, "even over the span")][key] for k in n], "^:",
+            label="evenly over the span")
+    a1.set_xlabel("gauges")
+    a1.set_ylabel(f"RMS error of {label}")
+    a1.legend()
+    a1.grid(alpha=0.3)
+    for r in best:
+        xs = [float(v) for v in r["layout"].split()]
+        a2.plot(xs, [r["gauges"]] * len(xs), "o", color="C0")
+    a2.axvline(spec.span / 2, color="0.7", lw=0.8)
+    a2.axvspan(spec.span / 3, 2 * spec.span / 3, color="0.9", zorder=0)
+    a2.set_xlim(0, spec.span)
+    a2.set_xlabel("x, m (grey: the second third)")
+    a2.set_ylabel("gauges")
+    a2.set_title("chosen layouts")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
