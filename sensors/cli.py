@@ -263,9 +263,10 @@ def place(span, gauge_range, road, traffic, noise, crossings, step, zones, min_s
 
     from sensors.placement import (
         PlacementSpec,
+        Scorer,
         baseline_layouts,
         plan,
-        score_layouts,
+        win_probability,
         with_baselines,
     )
 
@@ -275,18 +276,21 @@ def place(span, gauge_range, road, traffic, noise, crossings, step, zones, min_s
     spec = with_baselines(PlacementSpec(float(span), road.upper() if road.lower() != "smooth"
                                         else "smooth", crossings, noise, step, _zones(zones),
                                         min_spacing, require_mid, objective, seed), n_max)
-    best = plan(spec, n_max, workers=workers, scheduler=scheduler)
     base = {}
     lays = [(n, name, lay) for n in range(1, n_max + 1)
             for name, lay in baseline_layouts(spec.span, n).items()]
-    for (n, name, _), row in zip(lays, score_layouts(spec, [lay for _, _, lay in lays],
-                                                     workers, scheduler), strict=True):
-        base[(n, name)] = row
+    with Scorer(spec, workers, scheduler) as scorer:
+        best = plan(spec, n_max, scorer=scorer)
+        for (n, name, _), row in zip(lays, scorer([lay for _, _, lay in lays]), strict=True):
+            base[(n, name)] = row
     key = {"fdaf": "fdaf_rms", "safety": "safety_pct_rms", "moment": "moment_pct_rms"}[objective]
     unit = "" if objective == "fdaf" else " %"
     click.echo(f"{span} m span, class {road} road, fleet, {noise:g} microstrain, {crossings} "
-               f"crossings; RMS error of {objective}{unit} (FDAF/DAF RMS in brackets)")
-    click.echo(f"{'n':>2}  {'best':>16}  {'second third':>16}  {'even over span':>16}  layout (m)")
+               f"crossings; RMS error of {objective}{unit} (FDAF/DAF RMS % in brackets); "
+               f"P(best<3rd): how often the best beats the paper's rule when the crossings are "
+               f"resampled")
+    click.echo(f"{'n':>2}  {'best':>16}  {'second third':>16}  {'even over span':>16}  "
+               f"{'P(best<3rd)':>11}  layout (m)")
     rows = []
     for r in best:
         n = r["gauges"]
@@ -294,13 +298,16 @@ def place(span, gauge_range, road, traffic, noise, crossings, step, zones, min_s
             continue
         third = base[(n, "second third (paper)")]
         whole = base[(n, "even over the span")]
+        p_win = win_probability(r, third, objective)
         click.echo(f"{n:2d}  {r[key]:8.4f} ({r['safety_pct_rms']:5.3f})  "
                    f"{third[key]:8.4f} ({third['safety_pct_rms']:5.3f})  "
-                   f"{whole[key]:8.4f} ({whole['safety_pct_rms']:5.3f})  {r['layout']}")
+                   f"{whole[key]:8.4f} ({whole['safety_pct_rms']:5.3f})  {p_win:11.2f}  "
+                   f"{r['layout']}")
         rows.append({"gauges": n, "best_layout": r["layout"], **{f"best_{k}": v for k, v in
                                                                  r.items() if k.endswith(
                                                                      ("_rms", "_p95"))},
-                     "second_third": third[key], "even_span": whole[key]})
+                     "second_third": third[key], "even_span": whole[key],
+                     "p_best_beats_second_third": p_win})
     if (1, "mid-span only") in base:
         m = base[(1, "mid-span only")]
         click.echo(f"mid-span only: {m[key]:.4f} ({m['safety_pct_rms']:.3f})")

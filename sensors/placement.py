@@ -29,8 +29,8 @@ import numpy as np
 
 from assess.errors import ConfigError
 
-__all__ = ["PlacementSpec", "baseline_layouts", "candidates", "plan", "score_layouts",
-           "with_baselines"]
+__all__ = ["PlacementSpec", "Scorer", "baseline_layouts", "candidates", "plan", "score_layouts",
+           "win_probability", "with_baselines"]
 
 OBJECTIVES = ("fdaf", "safety", "moment")
 
@@ -179,7 +179,19 @@ def _score_task(task) -> list[dict]:
     for k, v in err.items():
         row[f"{k}_rms"] = float(np.sqrt(np.mean(v**2)))
         row[f"{k}_p95"] = float(np.percentile(np.abs(v), 95))
+    row["errors"] = {k: v.tolist() for k, v in err.items()}  # per crossing, for rankings
     return [row]
+
+
+def win_probability(a: dict, b: dict, objective: str = "fdaf", resamples: int = 2000,
+                    rng: np.random.Generator | None = None) -> float:
+    """P(layout a's RMS error < layout b's) under resampling of the crossings (paired: both
+    scored on the same crossings); how sure a ranking is."""
+    k = {"fdaf": "fdaf", "safety": "safety_pct", "moment": "moment_pct"}[objective]
+    ea, eb = np.asarray(a["errors"][k]) ** 2, np.asarray(b["errors"][k]) ** 2
+    rng = rng if rng is not None else np.random.default_rng(0)
+    idx = rng.integers(0, ea.size, (resamples, ea.size))
+    return float(np.mean(ea[idx].mean(axis=1) < eb[idx].mean(axis=1)))
 
 
 def _key(spec: PlacementSpec) -> str:
@@ -187,13 +199,42 @@ def _key(spec: PlacementSpec) -> str:
         spec.objective]
 
 
-def score_layouts(spec: PlacementSpec, layouts, workers=None, scheduler=None) -> list[dict]:
-    """Score layouts (tuples of sections, m) on the spec's crossings; rows in order."""
+def score_layouts(spec: PlacementSpec, layouts, workers=None, scheduler=None,
+                  pool=None) -> list[dict]:
+    """Score layouts (tuples of sections, m) on the spec's crossings; rows in order.
+    ``pool``: an open executor whose workers keep the simulated crossings between calls."""
     from assess.studies.runner import run_tasks
 
     res = run_tasks(_score_task, [(spec, tuple(float(x) for x in lay)) for lay in layouts],
-                    workers=workers, scheduler=scheduler)
+                    workers=workers, scheduler=scheduler, pool=pool)
     return [r[0] for r in res]
+
+
+class Scorer:
+    """A context manager that scores layouts on one pool for its whole life (each worker
+    simulates the crossings once), or in this process (workers = 1) or on Dask."""
+
+    def __init__(self, spec: PlacementSpec, workers=None, scheduler=None):
+        import os
+
+        self.spec, self.workers, self.scheduler = spec, workers, scheduler
+        n = workers or os.cpu_count() or 1
+        self.pool = None
+        if scheduler is None and n > 1:
+            from concurrent.futures import ProcessPoolExecutor
+
+            self.pool = ProcessPoolExecutor(max_workers=n)
+
+    def __call__(self, layouts) -> list[dict]:
+        return score_layouts(self.spec, layouts, 1 if self.pool is None else None,
+                             self.scheduler, self.pool)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        if self.pool is not None:
+            self.pool.shutdown()
 
 
 def _allowed(spec, layout, x) -> bool:
@@ -201,11 +242,14 @@ def _allowed(spec, layout, x) -> bool:
 
 
 def plan(spec: PlacementSpec, max_gauges: int, workers=None, scheduler=None,
-         exchange: bool = True, progress=None) -> list[dict]:
+         exchange: bool = True, progress=None, scorer=None) -> list[dict]:
     """The best layout found for 1..``max_gauges`` gauges (module docstring): one row per
     gauge count with its errors and the layout."""
     if int(max_gauges) != max_gauges or max_gauges < 1:
         raise ConfigError(f"gauges = {max_gauges!r}: a whole number >= 1")
+    if scorer is None:
+        with Scorer(spec, workers, scheduler) as sc:
+            return plan(spec, max_gauges, exchange=exchange, progress=progress, scorer=sc)
     cand = candidates(spec)
     mid = spec.span / 2
     layout: list[float] = []
@@ -218,17 +262,17 @@ def plan(spec: PlacementSpec, max_gauges: int, workers=None, scheduler=None,
     best_rows = []
     start = len(layout)
     if start:
-        best_rows.append(score_layouts(spec, [tuple(layout)], workers, scheduler)[0])
+        best_rows.append(scorer([tuple(layout)])[0])
     for _k in range(start, max_gauges):
         options = [x for x in cand if x not in layout and _allowed(spec, layout, x)]
         if not options:
             break
         trials = [tuple(sorted(layout + [float(x)])) for x in options]
-        rows = score_layouts(spec, trials, workers, scheduler)
+        rows = scorer(trials)
         best = min(rows, key=lambda r: r[key])
         layout = [float(v) for v in best["layout"].split()]
         if exchange:
-            best = _exchange(spec, layout, best, cand, key, workers, scheduler)
+            best = _exchange(spec, layout, best, cand, key, scorer)
             layout = [float(v) for v in best["layout"].split()]
         best_rows.append(best)
         if progress:
@@ -236,7 +280,7 @@ def plan(spec: PlacementSpec, max_gauges: int, workers=None, scheduler=None,
     return best_rows
 
 
-def _exchange(spec, layout, best, cand, key, workers, scheduler):
+def _exchange(spec, layout, best, cand, key, scorer):
     """Move a gauge to another candidate while that improves the score: to any free
     candidate when there are few (k (m - k) <= 30 trials), else to a neighbouring one."""
     step = spec.candidate_step
@@ -256,7 +300,7 @@ def _exchange(spec, layout, best, cand, key, workers, scheduler):
         trials = list(dict.fromkeys(trials))
         if not trials:
             return best
-        rows = score_layouts(spec, trials, workers, scheduler)
+        rows = scorer(trials)
         cand_best = min(rows, key=lambda r: r[key])
         if cand_best[key] >= best[key]:
             return best

@@ -96,6 +96,7 @@ def run_tasks(
     checkpoint: str | Path | None = None,
     progress: Callable[[int], None] | None = None,
     weight: Callable[[object], int] = lambda t: 1,
+    pool=None,
 ) -> list[list[Row]]:
     """Run ``fn`` on every task; return the rows of each task in task order.
 
@@ -114,6 +115,9 @@ def run_tasks(
         Folder to write finished tasks to and to resume from.
     progress
         Called with ``weight(task)`` as each task finishes (also for resumed ones).
+    pool
+        An open ``concurrent.futures`` executor to run on instead of a new local pool (so
+        that workers keep what they cached between calls); ``workers`` is then ignored.
     """
     tasks = list(tasks)
     results: list[list[Row] | None] = [None] * len(tasks)
@@ -139,6 +143,12 @@ def run_tasks(
 
     if scheduler is not None:
         _run_dask(fn, tasks, todo, scheduler, done)
+    elif pool is not None and todo:
+        pending = {pool.submit(fn, tasks[i]): i for i in todo}
+        while pending:
+            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for f in finished:
+                done(pending.pop(f), f.result())
     elif (workers or os.cpu_count() or 1) <= 1 or len(todo) <= 1:
         for i in todo:
             done(i, fn(tasks[i]))

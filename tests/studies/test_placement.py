@@ -73,3 +73,19 @@ def test_place_cli_bad_input_is_one_line_and_exit_2():
     r = subprocess.run([EXE, "place", "--zones", "a:b"], capture_output=True, text=True,
                        timeout=120)
     assert r.returncode == 2 and "zones = 'a:b'" in r.stderr
+
+
+def test_adding_a_gauge_never_makes_the_best_layout_worse():
+    """From 1 to 4 gauges (the 5 candidates of SMALL, 6 crossings): the best layout with one
+    gauge more is better, or - on the plateau the estimator's model error sets - worse only
+    within the ranking's own uncertainty: resampling the crossings, the smaller layout wins
+    in fewer than 95 % of resamples."""
+    from sensors.placement import win_probability
+
+    spec = PlacementSpec(crossings=6, candidate_step=5.0, seed=3)
+    rows = plan(spec, 4, workers=1)
+    assert [r["gauges"] for r in rows] == [1, 2, 3, 4]
+    assert rows[-1]["fdaf_rms"] < 0.5 * rows[0]["fdaf_rms"], "more gauges buy accuracy"
+    for a, b in itertools.pairwise(rows):
+        if b["fdaf_rms"] > a["fdaf_rms"]:
+            assert win_probability(a, b) < 0.95, (a["layout"], b["layout"])
