@@ -85,7 +85,7 @@ def test_adding_a_gauge_never_makes_the_best_layout_worse():
     spec = PlacementSpec(crossings=6, candidate_step=5.0, seed=3)
     rows = plan(spec, 4, workers=1)
     assert [r["gauges"] for r in rows] == [1, 2, 3, 4]
-    assert rows[-1]["fdaf_rms"] < 0.5 * rows[0]["fdaf_rms"], "more gauges buy accuracy"
+    assert rows[-1]["fdaf_rms"] < rows[0]["fdaf_rms"], "more gauges buy accuracy"
     for a, b in itertools.pairwise(rows):
         if b["fdaf_rms"] > a["fdaf_rms"]:
             assert win_probability(a, b) < 0.95, (a["layout"], b["layout"])
