@@ -51,6 +51,9 @@ class NodeCounters:
     axle_events: int = 0
     silent_gauges: int = 0  # gauges with no finite sample in the last frame
     last_seq: int = 0
+    last_axle_seq: int = 0
+    strain_generation: int = 0  # the sensor's runs, as each stream's sequence shows them
+    axle_generation: int = 0
 
     def as_status(self) -> dict[str, int]:
         return {"frames_ok": self.frames["ok"], "frames_rejected": self.frames.rejected,
@@ -75,6 +78,7 @@ def handle(assessor: OnlineAssessor, counters: NodeCounters, stream: str, data: 
         counters.frames["ok"] += 1
         if counters.last_seq and b.seq <= counters.last_seq:
             counters.restarts += 1
+            counters.strain_generation += 1
         elif counters.last_seq and b.seq > counters.last_seq + 1 + b.dropped_before:
             counters.frames_lost += b.seq - counters.last_seq - 1
         counters.last_seq = b.seq
@@ -82,7 +86,7 @@ def handle(assessor: OnlineAssessor, counters: NodeCounters, stream: str, data: 
         counters.silent_gauges = int(silent.sum())
         if on_strain is not None:
             on_strain(b)
-        return assessor.add_strain(b.t0_ns * 1e-9, b.strain)
+        return assessor.add_strain(b.t0_ns * 1e-9, b.strain, counters.strain_generation)
     if stream == "axles":
         try:
             m = decode("AxleEvent", data)
@@ -90,8 +94,11 @@ def handle(assessor: OnlineAssessor, counters: NodeCounters, stream: str, data: 
             counters.frames.reject(exc)
             return []
         counters.axle_events += 1
+        if counters.last_axle_seq and m.seq <= counters.last_axle_seq:
+            counters.axle_generation += 1  # the sensor restarted: its numbering too
+        counters.last_axle_seq = m.seq
         try:
-            return assessor.add_axle(m.t_ns * 1e-9, m.detector)
+            return assessor.add_axle(m.t_ns * 1e-9, m.detector, counters.axle_generation)
         except ValueError:
             counters.frames.reject(WireError("detector", f"detector {m.detector!r}"))
             return []

@@ -110,6 +110,12 @@ def publish(items: Iterable[StreamItem], bridge: str, meta: bytes, cfg, speedup:
         t_wait = time.monotonic() + wait_subscriber_s
         while wait_subscriber_s and time.monotonic() < t_wait:
             if pubs["strain"].matching_status.matching:
+                # a subscriber's other declarations may still be on their way: give the
+                # axle stream a moment to match too (one that only wants strain goes on)
+                t_axles = time.monotonic() + 1.0
+                while (not pubs["axles"].matching_status.matching
+                       and time.monotonic() < t_axles):
+                    time.sleep(0.01)
                 break
             time.sleep(0.01)
         # the meta as a message too, so that a recorder of spanwise/<bridge>/** keeps it even

@@ -80,6 +80,8 @@ class OnlineAssessor:
         self._reset_record()
         self._entries: list[float] = []
         self._exits: list[float] = []
+        self._gen = 0  # the sensor's run the record belongs to
+        self._future: list[tuple[int, str, float]] = []  # passages of a run still to come
         self._event_done_until = -math.inf
         self._scanned_until = -math.inf
         self._final = False
@@ -97,9 +99,14 @@ class OnlineAssessor:
         """Time of the sample after the last one received, s (-inf before any)."""
         return -math.inf if self._t0 is None else self._t0 + self._n / self.fs
 
-    def add_strain(self, t0_s: float, strain: np.ndarray) -> list[CrossingResult]:
-        """A block of samples (n, n_gauges) whose first sample is at ``t0_s``."""
-        strain = np.asarray(strain, float)
+    def add_strain(self, t0_s: float, strain: np.ndarray,
+                   generation: int | None = None) -> list[CrossingResult]:
+        """A block of samples (n, n_gauges) whose first sample is at ``t0_s``.
+
+        ``generation`` numbers the sensor's runs (the node counts its restarts); a new one,
+        or without it a block that starts before the record's end, starts a new record."""
+        with np.errstate(invalid="ignore"):  # a signalling NaN on the wire is still missing
+            strain = np.asarray(strain, float)
         if strain.ndim != 2 or strain.shape[1] != self.n_gauges:
             raise ConfigError(f"strain block: shape {strain.shape}, expected (n, "
                               f"{self.n_gauges})")
@@ -107,13 +114,16 @@ class OnlineAssessor:
         self.counters["samples"] += strain.shape[0]
         if self._t0 is None:
             self._t0 = float(t0_s)
+            if generation is not None:
+                self._switch(generation)
         else:
             k = int(round((t0_s - self._t0) * self.fs)) - self._n
-            if k < 0:  # the record went back in time: a restarted sensor
+            new_run = (generation is not None and generation != self._gen) or \
+                (generation is None and k < 0)
+            if new_run:  # a restarted sensor: its record starts again
                 self.counters["restarts"] += 1
                 self._reset_record()
-                self._entries = [t for t in self._entries if t >= t0_s]
-                self._exits = [t for t in self._exits if t >= t0_s]
+                self._switch(self._gen + 1 if generation is None else generation)
                 self._t0 = float(t0_s)
             elif k > 0:  # lost frames: missing samples
                 self.counters["missing_samples"] += k
@@ -123,10 +133,32 @@ class OnlineAssessor:
         self._n += strain.shape[0]
         return self.poll()
 
-    def add_axle(self, t_s: float, detector: str) -> list[CrossingResult]:
-        """One axle passing the ``entry`` (x = 0) or ``exit`` (x = L) detector at ``t_s``."""
+    def _switch(self, generation: int) -> None:
+        """Make ``generation`` current: passages of older runs go, waiting ones come in."""
+        self._gen = generation
+        self._entries, self._exits = [], []
+        keep = []
+        for gen, det, t in self._future:
+            if gen == generation:
+                (self._entries if det == "entry" else self._exits).append(t)
+            elif gen > generation:
+                keep.append((gen, det, t))
+        self._future = keep
+
+    def add_axle(self, t_s: float, detector: str,
+                 generation: int | None = None) -> list[CrossingResult]:
+        """One axle passing the ``entry`` (x = 0) or ``exit`` (x = L) detector at ``t_s``;
+        ``generation`` as for :meth:`add_strain` (a passage of a run whose strain has not
+        come yet waits for it; one of an older run is dropped and counted)."""
         if detector not in ("entry", "exit"):
             raise ConfigError(f"axle detector = {detector!r}: allowed are entry and exit")
+        gen = self._gen if generation is None else generation
+        if gen > self._gen:
+            self._future.append((gen, detector, float(t_s)))
+            return []
+        if gen < self._gen:
+            self.counters["late_axles"] += 1
+            return []
         (self._entries if detector == "entry" else self._exits).append(float(t_s))
         return self.poll()
 

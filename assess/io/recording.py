@@ -9,6 +9,7 @@ chunk.
 
 from __future__ import annotations
 
+import struct
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -21,6 +22,9 @@ from assess.errors import ConfigError
 from assess.wire.codec import PACKAGE, file_descriptor_set
 
 __all__ = ["Recorder", "read_messages", "recording_is_complete", "recover"]
+
+# what the mcap reader raises on a damaged or truncated file
+_DAMAGED = (McapError, ValueError, EOFError, OSError, struct.error, KeyError, IndexError)
 
 
 class Recorder:
@@ -116,7 +120,7 @@ def read_messages(path: str | Path) -> Iterator[tuple[str, str, int, bytes]]:
             it = reader.iter_messages(log_time_order=False)
             items = [(ch.topic, sc.name if sc else "", m.log_time, m.data)
                      for sc, ch, m in it]
-        except (McapError, ValueError, EOFError):
+        except _DAMAGED:
             items = None
     if items is not None:
         yield from items
@@ -125,7 +129,7 @@ def read_messages(path: str | Path) -> Iterator[tuple[str, str, int, bytes]]:
         try:
             for sc, ch, m in NonSeekingReader(fh).iter_messages(log_time_order=False):
                 yield ch.topic, sc.name if sc else "", m.log_time, m.data
-        except (McapError, ValueError, EOFError):
+        except _DAMAGED:
             return
 
 
@@ -134,7 +138,7 @@ def recording_is_complete(path: str | Path) -> bool:
     with Path(path).open("rb") as fh:
         try:
             return make_reader(fh).get_summary() is not None
-        except (McapError, ValueError, EOFError):
+        except _DAMAGED:
             return False
 
 

@@ -1,0 +1,60 @@
+"""Killed mid-stream (SIGKILL): the node's and the recorder's files hold everything up to
+their last flush, at most about a second before the kill, and recover to indexed files."""
+
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from assess.io.recording import read_messages, recording_is_complete
+from assess.io.zenoh_session import free_port
+
+EXE = str(Path(sys.executable).parent / "spanwise")
+
+
+def _sensors(port, name):
+    return subprocess.Popen([EXE, "sensors", "run", "--name", name, "--listen",
+                             f"tcp/127.0.0.1:{port}", "--gauges", "5", "--crossings", "12",
+                             "--speedup", "4", "--wait-subscriber", "60"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+@pytest.mark.parametrize("cmd", ["node", "record"])
+def test_a_killed_writer_loses_at_most_a_second(tmp_path, cmd):
+    port = free_port()
+    s = _sensors(port, "k1")
+    out = tmp_path / "out"
+    args = ([EXE, "node", "--name", "k1", "--connect", f"tcp/127.0.0.1:{port}", "--out",
+             str(out), "--no-rerun"] if cmd == "node" else
+            [EXE, "record", "--name", "k1", "--connect", f"tcp/127.0.0.1:{port}", "--out",
+             str(out / "rec.mcap")])
+    w = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    f = out / ("node.mcap" if cmd == "node" else "rec.mcap")
+    try:
+        t_end = time.monotonic() + 60
+        while time.monotonic() < t_end and not (f.exists() and f.stat().st_size > 50_000):
+            time.sleep(0.1)
+        time.sleep(2.5)  # mid-stream
+        t_kill = time.time_ns()
+        w.send_signal(signal.SIGKILL)
+        w.wait(timeout=10)
+    finally:
+        for p in (w, s):
+            if p.poll() is None:
+                p.kill()
+            p.wait()
+    assert not recording_is_complete(f), "killed: no footer"
+    msgs = list(read_messages(f))
+    strain = [t for topic, _, t, _ in msgs if topic.endswith("/strain")]
+    assert len(strain) > 20
+    lost_s = (t_kill - max(strain)) / 1e9
+    assert lost_s <= 1.3, f"{lost_s:.2f} s before the kill not on disk (flush every 1 s)"
+    r = subprocess.run([EXE, "replay", "recover", str(f), "--out", str(tmp_path / "ok.mcap")],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert recording_is_complete(tmp_path / "ok.mcap")
+    assert sum(1 for t, _, _, _ in read_messages(tmp_path / "ok.mcap")
+               if t.endswith("/strain")) == len(strain)
