@@ -116,8 +116,8 @@ def describe(rec: Recording) -> dict:
         last_seq = f.seq
         last_end = f.t0_ns + int(round((f.n_samples - 1) * 1e9 / f.sample_rate_hz))
         frames.append(f.n_samples)
-    entries = sorted(decode("AxleEvent", d).t_ns for st, d, _ in rec.items
-                     if st == "axles" and decode("AxleEvent", d).detector == "entry")
+    axles = [decode("AxleEvent", d) for st, d, _ in rec.items if st == "axles"]
+    entries = sorted(a.t_ns for a in axles if a.detector == "entry")
     vehicles = sum(1 for i, t in enumerate(entries) if i == 0 or t - entries[i - 1] > 1e9)
     return {"source": rec.source, "bridge": rec.bridge or (meta.bridge if meta else ""),
             "span_m": meta.span_m if meta else None,

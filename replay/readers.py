@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import csv
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -145,14 +144,10 @@ def read_mcap(path: str | Path) -> Recording:
 
 # -- CSV and TDMS through a mapping -------------------------------------------------------------
 def _mapping(path: str | Path) -> dict:
+    from assess.io.config import read_toml
+
     p = Path(path)
-    try:
-        with p.open("rb") as fh:
-            m = tomllib.load(fh)
-    except FileNotFoundError:
-        raise ConfigError(f"mapping {p}: not found") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"mapping {p}: not valid TOML ({exc})") from None
+    m = read_toml(p, "mapping")
     for k in ("bridge", "channel"):
         if k not in m:
             raise ConfigError(f"mapping {p}: no [{k}] table")

@@ -21,6 +21,7 @@ Pure apart from the runner: numpy in, numbers out.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from dataclasses import dataclass
@@ -120,7 +121,7 @@ def _record(spec: PlacementSpec):
     from sensors.simulator import BridgeSimulation, TrafficSpec, record_arrays
 
     b = beam_preset(spec.span)
-    xs = candidates(dataclasses_replace(spec, zones=(), min_spacing=0.0, require_mid=False))
+    xs = candidates(dataclasses.replace(spec, zones=(), min_spacing=0.0, require_mid=False))
     xs = np.unique(np.round(np.r_[xs, list(spec.extra_sections)], 9))
     g = GaugeArray(tuple(float(v) for v in xs), neutral_axis_depth(b))
     sim = BridgeSimulation("plan", b, g, TrafficSpec("fleet", spec.crossings, road=spec.road),
@@ -134,17 +135,11 @@ def _record(spec: PlacementSpec):
     return b, xs, g.depth, t, y, windows
 
 
-def dataclasses_replace(spec, **kw):
-    import dataclasses
-
-    return dataclasses.replace(spec, **kw)
-
-
 def with_baselines(spec: PlacementSpec, max_gauges: int) -> PlacementSpec:
     """The spec with every baseline layout's sections recorded too."""
     extra = sorted({round(float(x), 9) for n in range(1, max_gauges + 1)
                     for lay in baseline_layouts(spec.span, n).values() for x in lay})
-    return dataclasses_replace(spec, extra_sections=tuple(extra))
+    return dataclasses.replace(spec, extra_sections=tuple(extra))
 
 
 def _errors(spec: PlacementSpec, layout: tuple[float, ...]) -> dict:

@@ -266,6 +266,10 @@ def estimate_crossing(model: EstimatorModel, t_s: np.ndarray, strain: np.ndarray
         v = g1 @ Ps[n1] @ g1 + g2 @ Ps[n2] @ g2 + 2 * g1 @ C12 @ g2
         return math.sqrt(max(float(v), 0.0))
 
+    if not (ref > 0 and mid > 0):  # nothing loaded the span: no factor to report
+        raise ConfigError(f"crossing at {t_first:.3f} s: no load seen (static mid-span "
+                          f"reference {ref:.3g} N m, mid-span maximum {mid:.3g} N m); "
+                          f"the axle passages do not match the strains")
     zero = np.zeros(dim)
     k_f, k_d, k_s, k_w = model.sd_scale
     fdaf_sd = k_f * sd(h1 / ref - best / ref**2 * h_ref, zero)
@@ -275,7 +279,7 @@ def estimate_crossing(model: EstimatorModel, t_s: np.ndarray, strain: np.ndarray
     # -- the field for display and the COP interval
     xd = section_grid(L, display_spacing)
     Md = _moment_field(xd, model, forces, pos, qdd)
-    M1 = h1.size and float(np.sqrt(max(h1 @ Ps[n1] @ h1, 0.0)))
+    M1 = math.sqrt(max(float(h1 @ Ps[n1] @ h1), 0.0))  # sd of the maximum, N m
     near = np.abs(xs - xs[g]) <= 4.0
     env_near = _moment_field(xs[near], model, forces, pos, qdd).max(axis=0)
     inside = xs[near][env_near >= best - 1.959964 * M1]

@@ -37,15 +37,22 @@ VEHICLE_TYPES = {
 }
 
 
-def _read_toml(path: str | Path, table: str) -> dict:
+def read_toml(path: str | Path, label: str) -> dict:
+    """A TOML file as a dict; a missing or malformed file is a ConfigError naming
+    ``label`` (e.g. 'bridge file', 'mapping') and the path."""
     p = Path(path)
     try:
         with p.open("rb") as fh:
-            data = tomllib.load(fh)
+            return tomllib.load(fh)
     except FileNotFoundError:
-        raise ConfigError(f"{table} file {p}: not found") from None
+        raise ConfigError(f"{label} {p}: not found") from None
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{table} file {p}: not valid TOML ({exc})") from None
+        raise ConfigError(f"{label} {p}: not valid TOML ({exc})") from None
+
+
+def _read_toml(path: str | Path, table: str) -> dict:
+    p = Path(path)
+    data = read_toml(p, f"{table} file")
     if table not in data or not isinstance(data[table], dict):
         raise ConfigError(f"{table} file {p}: needs a [{table}] table")
     extra = sorted(set(data) - {table})

@@ -48,12 +48,16 @@ def test_corrupted_frames_are_rejected_or_accepted_never_a_crash(assessor, junk,
 
 
 @FUZZ
-@given(st.integers(-2**62, 2**62), st.text(max_size=12), st.floats(allow_nan=True))
+@given(st.integers(-2**62, 2**62),
+       st.one_of(st.sampled_from(["entry", "exit"]), st.text(max_size=12)),
+       st.floats(allow_nan=True))
 def test_axle_events_with_any_fields(assessor, t_ns, detector, x):
+    """Any time and position are taken; an unknown detector is counted as rejected."""
     c = NodeCounters()
     handle(assessor, c, "axles", encode("AxleEvent", bridge="f", seq=1, t_ns=t_ns,
                                         detector=detector, x_m=x))
-    assert c.axle_events + c.frames.rejected >= 1
+    assert c.axle_events == 1
+    assert c.frames.rejected == (detector not in ("entry", "exit"))
 
 
 @FUZZ

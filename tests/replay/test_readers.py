@@ -6,7 +6,7 @@ import pytest
 
 from assess.errors import ConfigError
 from assess.io.recording import Recorder, recording_is_complete, recover
-from assess.wire import decode, message_class
+from assess.wire import decode
 from replay.offline import assess_recording, describe
 from replay.readers import read_csv, read_mcap, read_tdms
 
@@ -147,4 +147,3 @@ def test_frames_of_another_schema_version_are_counted_not_used(synthetic, tmp_pa
     summary, results = assess_recording(rec2, tmp_path / "out", rerun=False)
     assert summary["rejected_version"] == d["frames_undecodable"]
     assert len(results) == 2, "the crossings are still assessed (the gaps are missing data)"
-    assert message_class("StrainFrame") is not None
