@@ -13,10 +13,11 @@ and the view (Rerun). The node
 - writes every input and output to an MCAP file, flushed at least every second;
 - logs strains, the moment along the span, the COP, the axles and the factors to Rerun.
 
-Zenoh's callbacks only put the payload on a queue; one worker thread (the caller of
-:meth:`AssessmentNode.run`) decodes, records, assesses and publishes, so a slow crossing
-never blocks the network threads. :func:`handle` is the node's whole per-message logic and
-runs the same offline (a replayed recording gives the same assessments).
+Zenoh's callbacks only put the payload on a bounded inbox (:mod:`assess.io.inbox`: a full
+one holds the publisher back, then drops and counts); one worker thread (the caller of
+:meth:`AssessmentNode.run`) decodes, records, assesses and publishes. :func:`handle` is the
+node's whole per-message logic and runs the same offline (a replayed recording gives the
+same assessments).
 """
 
 from __future__ import annotations
@@ -41,33 +42,88 @@ log = logging.getLogger(__name__)
 STREAMS = ("strain", "axles", "truth", "status")
 
 
+REORDER_FRAMES = 16  # how far back a frame may arrive and still count as late, not a restart
+
+
 @dataclass
 class NodeCounters:
-    """What the node has seen: frames by outcome, gaps, restarts, silent gauges."""
+    """What the node has seen: frames by outcome, gaps, restarts, clock faults, silent
+    gauges."""
 
     frames: FrameCounters = field(default_factory=FrameCounters)
-    frames_lost: int = 0  # by sequence-number gaps
+    frames_lost: int = 0  # by sequence-number gaps (less those that came late)
     restarts: int = 0  # the sensor's sequence went back
+    out_of_order: int = 0  # frames that came after a later one (put back in their place)
+    duplicates: int = 0  # a sequence number seen again (skipped: never counted twice)
+    clock_jumps: int = 0  # consecutive frames whose times do not follow
     axle_events: int = 0
     silent_gauges: int = 0  # gauges with no finite sample in the last frame
     last_seq: int = 0
+    last_t0_ns: int = 0
+    last_frame_ns: float = 0.0
     last_axle_seq: int = 0
     strain_generation: int = 0  # the sensor's runs, as each stream's sequence shows them
     axle_generation: int = 0
+    recent: set = field(default_factory=set)  # sequence numbers of the last frames
 
     def as_status(self) -> dict[str, int]:
         return {"frames_ok": self.frames["ok"], "frames_rejected": self.frames.rejected,
                 **{f"rejected_{k}": v for k, v in self.frames.items() if k != "ok"},
                 "frames_lost": self.frames_lost, "restarts": self.restarts,
+                "out_of_order": self.out_of_order, "duplicates": self.duplicates,
+                "clock_jumps": self.clock_jumps,
                 "axle_events": self.axle_events, "silent_gauges": self.silent_gauges}
+
+    def sequence(self, b) -> str:
+        """Place a strain frame in its sensor's sequence: 'next', 'restart', 'clock_jump',
+        'late' (out of order) or 'duplicate'; counts it.
+
+        The sequence number orders frames, the time stamps are checked against it: a frame
+        of a sequence number already seen is a duplicate; one a little behind the last (at
+        most REORDER_FRAMES) with the time its number implies came late; any other step
+        back is a restarted sensor. Consecutive frames whose times do not follow by their
+        length (two samples' tolerance) are a clock jump."""
+        frame_ns = b.strain.shape[0] / b.sample_rate_hz * 1e9
+        tol_ns = 2e9 / b.sample_rate_hz
+        kind = "next"
+        if self.last_seq:
+            d = b.seq - self.last_seq
+            expected = self.last_t0_ns + d * self.last_frame_ns
+            if d <= 0 and b.seq in self.recent:
+                self.duplicates += 1
+                return "duplicate"
+            if d < 0 and -d <= REORDER_FRAMES and abs(b.t0_ns - expected) <= tol_ns:
+                self.out_of_order += 1
+                self.frames_lost = max(self.frames_lost - 1, 0)  # counted lost: it came
+                self.recent.add(b.seq)
+                return "late"
+            if d <= 0:
+                self.restarts += 1
+                self.strain_generation += 1
+                self.recent.clear()
+                kind = "restart"
+            else:
+                if d > 1 + b.dropped_before:
+                    self.frames_lost += d - 1
+                if (d == 1 and abs(b.t0_ns - expected) > tol_ns) or \
+                        b.t0_ns < self.last_t0_ns + self.last_frame_ns - tol_ns:
+                    self.clock_jumps += 1
+                    kind = "clock_jump"
+        self.last_seq, self.last_t0_ns, self.last_frame_ns = b.seq, b.t0_ns, frame_ns
+        self.recent.add(b.seq)
+        if len(self.recent) > 4 * REORDER_FRAMES:
+            self.recent = {q for q in self.recent if q > b.seq - 2 * REORDER_FRAMES}
+        return kind
 
 
 def handle(assessor: OnlineAssessor, counters: NodeCounters, stream: str, data: bytes,
            on_strain=None) -> list[CrossingResult]:
     """One message of the bridge's streams through the assessment (pure: no I/O).
 
-    A frame that cannot be decoded, or of the wrong shape, is counted and skipped; a
-    sequence number that goes back is a restarted sensor, one that skips is lost frames.
+    A frame that cannot be decoded, or of the wrong shape, is counted and skipped; its
+    place in the sensor's sequence (:meth:`NodeCounters.sequence`) is checked: a duplicate
+    is skipped, a late frame goes back into its place, a restart starts a new record; lost
+    frames and clock jumps become gaps or new records in the assessor.
     """
     if stream == "strain":
         try:
@@ -76,12 +132,8 @@ def handle(assessor: OnlineAssessor, counters: NodeCounters, stream: str, data: 
             counters.frames.reject(exc)
             return []
         counters.frames["ok"] += 1
-        if counters.last_seq and b.seq <= counters.last_seq:
-            counters.restarts += 1
-            counters.strain_generation += 1
-        elif counters.last_seq and b.seq > counters.last_seq + 1 + b.dropped_before:
-            counters.frames_lost += b.seq - counters.last_seq - 1
-        counters.last_seq = b.seq
+        if counters.sequence(b) == "duplicate":
+            return []
         silent = ~np.isfinite(b.strain).any(axis=0)
         counters.silent_gauges = int(silent.sum())
         if on_strain is not None:
@@ -141,13 +193,17 @@ class AssessmentNode:
         Where <name>.mcap and <name>.rrd go (node.mcap and node.rrd by default).
     rerun : bool
         Log to Rerun (node.rrd, plus a viewer with ``spawn`` or ``serve``).
+    queue_size, queue_block_s : int, float
+        The bounded inbox between Zenoh's callbacks and the worker (:mod:`assess.io.inbox`):
+        messages held at most, and how long a full inbox holds the publisher back before
+        it drops a message (counted in the status as ``queue_dropped``).
     """
 
     def __init__(self, zenoh_config, bridge: str, assessor: OnlineAssessor, gauge_names,
                  out_dir, rerun: bool = True, spawn: bool = False, serve: bool = False,
                  bind: str = "127.0.0.1", grpc_port: int = 9876, web_port: int = 9090,
                  status_every_s: float = 1.0, on_result=None, on_event=None,
-                 name: str = "node"):
+                 name: str = "node", queue_size: int = 4096, queue_block_s: float = 1.0):
         self.cfg, self.bridge, self.assessor = zenoh_config, bridge, assessor
         self.out_dir = Path(out_dir)
         self.out_dir.mkdir(parents=True, exist_ok=True)
@@ -159,7 +215,9 @@ class AssessmentNode:
         self.status_every_s = status_every_s
         self.on_result, self.on_event = on_result, on_event
         self.counters = NodeCounters()
-        self.q: queue.SimpleQueue = queue.SimpleQueue()
+        from assess.io.inbox import Inbox
+
+        self.q = Inbox(queue_size, queue_block_s)
         self.stop_event = threading.Event()
         self.sensors_finished = threading.Event()
         self.latencies: list[float] = []  # s, last exit event received -> assessment out
@@ -167,18 +225,20 @@ class AssessmentNode:
         self.lag_max_s = 0.0
         self.busy_s = 0.0
         self._exit_wall: dict[int, float] = {}
+        self._dropped_reported = 0
         self.truths: list = []
         self.results: list[CrossingResult] = []
 
     # -- network callbacks: never block ---------------------------------------------------
     def _callback(self, stream):
         def cb(sample):
-            self.q.put((stream, sample.payload.to_bytes(), time.time_ns(), time.monotonic()))
+            self.q.put(stream, (stream, sample.payload.to_bytes(), time.time_ns(),
+                                time.monotonic()))
         return cb
 
     def _alive(self, sample):
-        self.q.put(("alive", f"{sample.kind} {sample.key_expr}".encode(), time.time_ns(),
-                    time.monotonic()))
+        self.q.put("alive", ("alive", f"{sample.kind} {sample.key_expr}".encode(),
+                             time.time_ns(), time.monotonic()))
 
     # -- the worker ------------------------------------------------------------------------
     def run(self, seconds: float | None = None, crossings: int | None = None,
@@ -243,11 +303,13 @@ class AssessmentNode:
                     if until_finished and self.sensors_finished.is_set() and done_at is None:
                         done_at = time.monotonic() + 0.5  # let the last messages in
             finally:
+                for sub in subs:  # what is already in is still recorded and assessed
+                    sub.undeclare()
+                while not self.q.empty():
+                    self._process(self.q.get_nowait(), rec, pub_a)
                 if done_at is not None:  # the sensors finished: nothing more will come
                     self._emit(self.assessor.finish(), rec, pub_a, time.monotonic())
                 self._status(pub_s, rec, "finished")
-                for sub in subs:
-                    sub.undeclare()
                 alive.undeclare()
                 token.undeclare()
                 pub_a.undeclare()
@@ -307,14 +369,15 @@ class AssessmentNode:
         name = {"strain": "StrainFrame", "axles": "AxleEvent", "truth": "Truth",
                 "status": "Status"}[stream]
         rejected_before = self.counters.frames.rejected
-        restarts_before = self.counters.restarts
+        c = self.counters
+        before = (c.restarts, c.out_of_order, c.duplicates, c.clock_jumps)
         silent_before = self.counters.silent_gauges
         if stream == "status":
             try:
                 m = decode("Status", data)
                 if m.process == "node":
                     return  # our own status, heard back
-                if m.state == "finished":
+                if m.process == "sensors" and m.state == "finished":
                     self.sensors_finished.set()
             except WireError as exc:
                 self.counters.frames.reject(exc)
@@ -342,8 +405,14 @@ class AssessmentNode:
         if bad:
             self._event(None, f"rejected a {stream} message ({self.counters.frames.rejected}"
                               f" so far)")
-        if self.counters.restarts > restarts_before:
-            self._event(None, "sensor restarted: the strain record starts again")
+        for n_before, n, text in zip(before, (c.restarts, c.out_of_order, c.duplicates,
+                                              c.clock_jumps), (
+                "sensor restarted: the strain record starts again",
+                "a strain frame came out of order (put back in its place)",
+                "a strain frame came twice (the repeat skipped)",
+                "the sensor's clock jumped between consecutive frames"), strict=True):
+            if n > n_before:
+                self._event(None, f"{text} ({n} so far)")
         if self.counters.silent_gauges and self.counters.silent_gauges != silent_before:
             self._event(None, f"{self.counters.silent_gauges} gauge(s) silent")
         self._emit(results, rec, pub_a, t0)
@@ -382,11 +451,16 @@ class AssessmentNode:
     def _status(self, pub, rec, state) -> None:
         from assess.io.zenoh_session import key
 
+        dropped = sum(self.q.dropped.values())
+        if dropped > self._dropped_reported:
+            self._event(None, f"inbox full: {dropped - self._dropped_reported} message(s) "
+                              f"dropped ({dropped} so far)", "ERROR")
+            self._dropped_reported = dropped
         c = self.counters.as_status() | {
             "crossings": len(self.results),
             "failed_crossings": self.assessor.counters["failed_crossings"],
             "missing_samples": self.assessor.counters["missing_samples"],
-            "queue": self.q.qsize(), "lag_max_us": int(self.lag_max_s * 1e6),
+            **self.q.status(), "lag_max_us": int(self.lag_max_s * 1e6),
             "health_residual_permille": self._health()}
         data = encode("Status", bridge=self.bridge, t_ns=time.time_ns(), process="node",
                       state=state, counter_names=list(c),
@@ -412,7 +486,8 @@ class AssessmentNode:
                 "latency_max_s": float(lat.max()) if lat.size else math.nan,
                 "compute_median_s": float(np.median(self.compute_s)) if self.compute_s
                 else math.nan,
-                **self.counters.as_status(), "assessor": dict(self.assessor.counters),
+                **self.counters.as_status(), "queue_dropped": sum(self.q.dropped.values()),
+                "assessor": dict(self.assessor.counters),
                 "mcap": str(self.mcap_path), "rrd": str(self.rrd_path) if self.rrd_path
                 else None}
 

@@ -7,8 +7,8 @@ token and a status stream), so a node cannot tell it from the live bridge.
 
 :func:`record_bridge` subscribes to every stream of a bridge and writes an MCAP file, chunks
 closed at least every second (a killed recorder loses under a second; ``spanwise replay
-recover`` makes the rest an indexed file). Zenoh's callbacks only enqueue; one writer thread
-drains the queue.
+recover`` makes the rest an indexed file). Zenoh's callbacks only put each message on a
+bounded inbox (:mod:`assess.io.inbox`); one writer thread drains it.
 """
 
 from __future__ import annotations
@@ -72,72 +72,103 @@ def play(rec: Recording, cfg, speed: float | None, t_from=None, t_to=None, loops
 
 def record_bridge(cfg, bridge: str, out, seconds: float | None = None,
                   stop: threading.Event | None = None, ready: threading.Event | None = None,
-                  flush_s: float = 1.0) -> dict:
+                  flush_s: float = 1.0, queue_size: int = 8192, queue_block_s: float = 1.0,
+                  status_every_s: float = 1.0) -> dict:
     """Record every stream of ``bridge`` (spanwise/<bridge>/**; "*" for every bridge,
     spanwise/**) until ``seconds`` pass or ``stop`` is set; returns message counts per
-    stream."""
+    stream (and ``queue_dropped``, the messages the full inbox had to drop).
+
+    The recorder publishes its own Status (process "record": messages written, inbox depth
+    and drops) every ``status_every_s`` on spanwise/<bridge>/status, or on
+    spanwise/recorder/status when recording every bridge; it is recorded too."""
+    import zenoh
+
+    from assess.io.inbox import Inbox
     from assess.io.recording import Recorder
     from assess.io.zenoh_session import key, open_session
-    from assess.wire import WireError, decode
+    from assess.wire import WireError, decode, encode
 
     names = {"strain": "StrainFrame", "axles": "AxleEvent", "truth": "Truth",
              "status": "Status", "assessment": "Assessment", "meta": "BridgeMeta"}
     every = bridge == "*"
     expr = "spanwise/**" if every else key(bridge, "**")
-    q: queue.SimpleQueue = queue.SimpleQueue()
+    status_key = "spanwise/recorder/status" if every else key(bridge, "status")
+    inbox = Inbox(queue_size, queue_block_s)
     stop = stop or threading.Event()
     counts: dict[str, int] = {}
     t_end = time.monotonic() + seconds if seconds else float("inf")
+
+    def write(rec, topic, data, t_ns):
+        stream = topic.split("/", 2)[-1]
+        name = names.get(stream)
+        ok = name is not None
+        if ok:
+            try:
+                decode(name, data)
+            except WireError:
+                ok = False
+        if ok:
+            rec.write(topic, name, data, t_ns)
+        else:  # kept as it came, on a channel of its own
+            rec.write_raw(topic + ("/rejected" if name else ""), data, t_ns)
+        counts[stream] = counts.get(stream, 0) + 1
+        return stream
+
     with Recorder(out, flush_s=flush_s, metadata={"bridge": bridge, "process": "record"}) \
             as rec, open_session(cfg) as s:
-        sub = s.declare_subscriber(expr, lambda smp: q.put(
-            (str(smp.key_expr), smp.payload.to_bytes(), time.time_ns())))
+        sub = s.declare_subscriber(expr, lambda smp: inbox.put(
+            "any", (str(smp.key_expr), smp.payload.to_bytes(), time.time_ns())))
+        pub = s.declare_publisher(status_key, encoding=zenoh.Encoding.APPLICATION_PROTOBUF)
         have_meta, next_ask = False, 0.0
 
         def ask_meta():
             for r in s.get(key(bridge, "meta"), timeout=0.5):
                 if r.ok:
-                    q.put((key(bridge, "meta"), r.ok.payload.to_bytes(), time.time_ns()))
+                    inbox.put("meta", (key(bridge, "meta"), r.ok.payload.to_bytes(),
+                                       time.time_ns()))
                     return True
             return False
 
+        def status(state):  # heard back through the subscription, so recorded too
+            c = {"messages": rec.messages, **inbox.status()}
+            data = encode("Status", bridge="*" if every else bridge, t_ns=time.time_ns(),
+                          process="record", state=state, counter_names=list(c),
+                          counter_values=list(c.values()))
+            pub.put(data)
+            return data
+
         if ready is not None:
             ready.set()
-        while not stop.is_set() and time.monotonic() < t_end:
-            if not have_meta and not every and time.monotonic() >= next_ask:  # until answered
-                have_meta = ask_meta()
-                next_ask = time.monotonic() + 1.0
-            try:
-                topic, data, t_ns = q.get(timeout=0.2)
-            except queue.Empty:
-                rec.flush_if_due()
-                continue
-            stream = topic.split("/", 2)[-1]
-            if not have_meta and not every and stream != "meta":  # the sensors are up: ask
-                have_meta = ask_meta()
-                next_ask = time.monotonic() + 1.0
-            if stream == "meta":
-                have_meta = True
-            name = names.get(stream)
-            ok = name is not None
-            if ok:
+        last_status = time.monotonic()
+        try:
+            while not stop.is_set() and time.monotonic() < t_end:
+                now = time.monotonic()
+                if now - last_status >= status_every_s:
+                    status("running")
+                    last_status = now
+                if not have_meta and not every and now >= next_ask:  # until answered
+                    have_meta = ask_meta()
+                    next_ask = time.monotonic() + 1.0
                 try:
-                    decode(name, data)
-                except WireError:
-                    ok = False
-            if ok:
-                rec.write(topic, name, data, t_ns)
-            else:
-                rec.write_raw(topic + ("/rejected" if name else ""), data, t_ns)
-            counts[stream] = counts.get(stream, 0) + 1
-        sub.undeclare()
-        while True:  # what arrived before the subscriber went
-            try:
-                topic, data, t_ns = q.get_nowait()
-            except queue.Empty:
-                break
-            stream = topic.split("/", 2)[-1]
-            if stream in names:
-                rec.write(topic, names[stream], data, t_ns)
-                counts[stream] = counts.get(stream, 0) + 1
+                    topic, data, t_ns = inbox.get(timeout=0.2)
+                except queue.Empty:
+                    rec.flush_if_due()
+                    continue
+                stream = write(rec, topic, data, t_ns)
+                if stream == "meta":
+                    have_meta = True
+                elif not have_meta and not every:  # the sensors are up: ask
+                    have_meta = ask_meta()
+                    next_ask = time.monotonic() + 1.0
+        finally:
+            sub.undeclare()
+            while True:  # what arrived before the subscriber went
+                try:
+                    topic, data, t_ns = inbox.get_nowait()
+                except queue.Empty:
+                    break
+                write(rec, topic, data, t_ns)
+            write(rec, status_key, status("finished"), time.time_ns())  # no longer heard
+            pub.undeclare()
+    counts["queue_dropped"] = sum(inbox.dropped.values())
     return counts

@@ -9,7 +9,8 @@ which the two streams happened to interleave, so a recording replayed offline gi
 assessment as the live run.
 
 Gaps in the strain record (lost frames) become NaN samples, which the filter treats as
-missing; a frame that starts before the buffer's end (a restarted sensor or a clock jump)
+missing, and a frame that comes late fills its gap again; a frame that starts before the
+buffer's end otherwise (a restarted sensor or a clock jump back) or far after it (a jump on)
 starts a new record. Without axle detectors (``detectors=False``) crossings are found in the
 strains themselves (:mod:`assess.estimation.detection`).
 """
@@ -75,12 +76,15 @@ class OnlineAssessor:
         self.max_gap_s, self.buffer_s = max_gap_s, buffer_s
         self.n_gauges = len(model.gauge_x)
         self.counters = {"frames": 0, "samples": 0, "missing_samples": 0, "restarts": 0,
-                         "crossings": 0, "failed_crossings": 0, "late_axles": 0}
+                         "late_frames": 0, "clock_resets": 0, "crossings": 0,
+                         "failed_crossings": 0, "late_axles": 0}
         self.results: list[CrossingResult] = []
         self._reset_record()
         self._entries: list[float] = []
         self._exits: list[float] = []
         self._gen = 0  # the sensor's run the record belongs to
+        self._cut_at = None  # start of a record that cut a crossing
+        self._retired: OnlineAssessor | None = None  # the sensor's previous run
         self._future: list[tuple[int, str, float]] = []  # passages of a run still to come
         self._event_done_until = -math.inf
         self._scanned_until = -math.inf
@@ -104,7 +108,11 @@ class OnlineAssessor:
         """A block of samples (n, n_gauges) whose first sample is at ``t0_s``.
 
         ``generation`` numbers the sensor's runs (the node counts its restarts); a new one,
-        or without it a block that starts before the record's end, starts a new record."""
+        or without it a block that starts before the record's end, starts a new record. A
+        block that came late goes into the gap its absence left (samples still missing); a
+        block of the same run that starts before the record's end otherwise, or more than
+        ``buffer_s`` after it, is a clock jump: the record starts again there, and the
+        passages of the crossing it cut are dropped (counted as late axles)."""
         with np.errstate(invalid="ignore"):  # a signalling NaN on the wire is still missing
             strain = np.asarray(strain, float)
         if strain.ndim != 2 or strain.shape[1] != self.n_gauges:
@@ -114,16 +122,22 @@ class OnlineAssessor:
         self.counters["samples"] += strain.shape[0]
         if self._t0 is None:
             self._t0 = float(t0_s)
-            if generation is not None:
+            if generation is not None and generation != self._gen:
                 self._switch(generation)
         else:
             k = int(round((t0_s - self._t0) * self.fs)) - self._n
-            new_run = (generation is not None and generation != self._gen) or \
-                (generation is None and k < 0)
-            if new_run:  # a restarted sensor: its record starts again
-                self.counters["restarts"] += 1
+            if generation is not None and generation != self._gen:  # a restarted sensor
+                self._new_record(t0_s, generation)
+            elif k < 0 and self._fill(t0_s, strain):  # a late block, back in its gap
+                self.counters["late_frames"] += 1
+                return self.poll()
+            elif k < 0 and generation is None:  # taken for a restart
+                self._new_record(t0_s, self._gen + 1)
+            elif k < 0 or k > self.buffer_s * self.fs:  # the clock jumped back or far on
+                self.counters["clock_resets"] += 1
+                self._cut(t0_s)
+                self._entries, self._exits = [], []  # of a crossing the record lost
                 self._reset_record()
-                self._switch(self._gen + 1 if generation is None else generation)
                 self._t0 = float(t0_s)
             elif k > 0:  # lost frames: missing samples
                 self.counters["missing_samples"] += k
@@ -132,6 +146,38 @@ class OnlineAssessor:
         self._chunks.append(strain)
         self._n += strain.shape[0]
         return self.poll()
+
+    def _cut(self, t0_s: float) -> None:
+        """The record breaks at ``t0_s`` (a new clock): passages still pending belong to a
+        crossing it cut; that vehicle's remaining axles, arriving within ``max_gap_s`` of
+        the new start, must not pass for a crossing of their own."""
+        pending = len(self._entries) + len(self._exits)
+        self.counters["late_axles"] += pending
+        self._cut_at = float(t0_s) if pending else None
+
+    def _new_record(self, t0_s: float, generation: int) -> None:
+        """A restarted sensor: the old run's record is kept aside, for passages of it that
+        come after the new run's first frame (the streams need not keep their order)."""
+        self.counters["restarts"] += 1
+        old = object.__new__(OnlineAssessor)
+        old.__dict__.update(self.__dict__)  # shares the counters and the results
+        old._retired = None
+        self._retired = old
+        self._reset_record()
+        self._switch(generation)
+        self._t0 = float(t0_s)
+
+    def _fill(self, t0_s: float, strain: np.ndarray) -> bool:
+        """Put a block that came late into the gap left for it (all-missing samples still
+        in the buffer); False if there is no such gap."""
+        _, y = self._record()
+        i = int(round((t0_s - self._t0) * self.fs)) - self._front
+        n = strain.shape[0]
+        if i < 0 or i + n > y.shape[0] or not np.isnan(y[i:i + n]).all():
+            return False
+        y[i:i + n] = strain
+        self.counters["missing_samples"] -= n
+        return True
 
     def _switch(self, generation: int) -> None:
         """Make ``generation`` current: passages of older runs go, waiting ones come in."""
@@ -149,7 +195,8 @@ class OnlineAssessor:
                  generation: int | None = None) -> list[CrossingResult]:
         """One axle passing the ``entry`` (x = 0) or ``exit`` (x = L) detector at ``t_s``;
         ``generation`` as for :meth:`add_strain` (a passage of a run whose strain has not
-        come yet waits for it; one of an older run is dropped and counted)."""
+        come yet waits for it; one of the previous run is assessed with that run's record,
+        which is complete; one of an older run is dropped and counted)."""
         if detector not in ("entry", "exit"):
             raise ConfigError(f"axle detector = {detector!r}: allowed are entry and exit")
         gen = self._gen if generation is None else generation
@@ -157,6 +204,10 @@ class OnlineAssessor:
             self._future.append((gen, detector, float(t_s)))
             return []
         if gen < self._gen:
+            old = self._retired
+            if old is not None and gen == old._gen:  # the last run's, late: all its strain is in
+                (old._entries if detector == "entry" else old._exits).append(float(t_s))
+                return old.finish()
             self.counters["late_axles"] += 1
             return []
         (self._entries if detector == "entry" else self._exits).append(float(t_s))
@@ -221,6 +272,11 @@ class OnlineAssessor:
             self._exits.remove(t)
         # stale exits (before this vehicle's first entry) can never be matched
         self._exits = [t for t in self._exits if t > group[0]]
+        cut, self._cut_at = self._cut_at, None
+        if cut is not None and group[0] - cut < self.max_gap_s:  # the rest of a cut vehicle
+            self.counters["late_axles"] += len(group) + len(ext)
+            self.counters["failed_crossings"] += 1
+            return self._next_detected()
         return self._assess(np.array(group), np.array(ext), "detectors")
 
     def _next_from_strain(self) -> CrossingResult | None:

@@ -44,10 +44,16 @@ def test_every_crossing_once_whatever_the_interleaving(stream, rng):
     strains = [e for e in events if e[0] == "strain"]
     axles = [e for e in events if e[0] == "axle"]
     late = _feed(_assessor(b, g), strains[:-1] + axles + strains[-1:])
+    first = OnlineAssessor(EstimatorModel(b, g.positions, g.depth), g.sample_rate, 1e-6)
+    before = []  # every passage before the first frame (seen live under load), generation 0
+    for _, ax in axles:
+        before += first.add_axle(ax.t_ns * 1e-9, ax.detector, 0)
+    for _, st in strains:
+        before += first.add_strain(st.t0_ns * 1e-9, st.strain, 0)
     truths = [e for k, e in events if k == "truth"]
-    assert len(early) == len(late) == len(truths) == 3
-    for r1, r2, tr in zip(early, late, truths, strict=True):
-        assert r1.estimate.fdaf == r2.estimate.fdaf
+    assert len(early) == len(late) == len(before) == len(truths) == 3
+    for r1, r2, r3, tr in zip(early, late, before, truths, strict=True):
+        assert r1.estimate.fdaf == r2.estimate.fdaf == r3.estimate.fdaf
         assert r1.estimate.fdaf == pytest.approx(tr["fdaf"], abs=0.02)
 
 
@@ -103,3 +109,37 @@ def test_characteristic_values_and_their_sampling_uncertainty():
     assert 0.70 <= hit_q95 / 60 <= 0.98
     one = characteristic_values([1.02])
     assert one["mean"].value == 1.02 and np.isnan(one["mean"].low)
+
+
+def test_passages_of_the_last_run_after_the_restart_still_count(stream):
+    """The streams need not keep their order across a restart (seen live under load): the
+    last truck's exit passages of run 0 arrive after run 1's first frames. The old run's
+    record is kept aside for them, so all six crossings are assessed, the late one with its
+    own run's strain (bit for bit as in order)."""
+    b, g, events = stream
+    in_order = _assessor(b, g)
+    ref = []
+    for gen in (0, 1):
+        for kind, it in events:
+            if kind == "strain":
+                ref += in_order.add_strain(it.t0_ns * 1e-9, it.strain, gen)
+            elif kind == "axle":
+                ref += in_order.add_axle(it.t_ns * 1e-9, it.detector, gen)
+    a = _assessor(b, g)
+    exits = [i for i, (k, it) in enumerate(events) if k == "axle" and it.detector == "exit"]
+    held = exits[-3:]  # the last truck's last three exits
+    out = []
+    for gen in (0, 1):
+        for i, (kind, it) in enumerate(events):
+            if gen == 0 and i in held:
+                continue
+            if kind == "strain":
+                out += a.add_strain(it.t0_ns * 1e-9, it.strain, gen)
+                if gen == 1 and it.seq == 1:  # the new run has begun: the old passages come
+                    for j in held:
+                        out += a.add_axle(events[j][1].t_ns * 1e-9, "exit", 0)
+            elif kind == "axle":
+                out += a.add_axle(it.t_ns * 1e-9, it.detector, gen)
+    assert a.counters["restarts"] == 1 and a.counters["late_axles"] == 0
+    assert len(out) == len(ref) == 6
+    assert sorted(r.estimate.fdaf for r in out) == sorted(r.estimate.fdaf for r in ref)

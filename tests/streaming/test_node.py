@@ -178,7 +178,8 @@ def test_bad_frames_a_silent_gauge_and_a_restart_are_survived(tmp_path, wait_unt
     assert c.frames.rejected == 2 and c.frames["decode"] + c.frames["shape"] == 2
     assert c.restarts == 1
     assert c.silent_gauges == 1
-    assert len(node.results) == 4, "two crossings before the restart, two after"
+    assert len(node.results) == 4, ("two crossings before the restart, two after",
+                                    a.counters, [r.entry_s[0] for r in node.results])
     truths = [decode("Truth", it.data) for it in items if it.stream == "truth"]
     for r, tr in zip(node.results, truths * 2, strict=True):
         assert r.estimate.fdaf == pytest.approx(tr.fdaf, abs=0.03)

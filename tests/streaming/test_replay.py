@@ -96,6 +96,8 @@ def test_playback_at_real_time_keeps_the_timing_within_1_percent(synthetic):
 
 
 def test_the_recorder_keeps_every_frame(synthetic, tmp_path):
+    """Played as fast as possible into a recorder with a tiny inbox (8 messages): the full
+    inbox holds Zenoh's callback, the BLOCK publisher waits, and nothing is dropped."""
     port = free_port()
     n_frames = sum(1 for t, _, _, _ in read_messages(synthetic) if t.endswith("/strain"))
     p = subprocess.Popen([EXE, "replay", "play", str(synthetic), "--as-fast-as-possible",
@@ -105,7 +107,8 @@ def test_the_recorder_keeps_every_frame(synthetic, tmp_path):
     out = tmp_path / "rec.mcap"
     res = {}
     th = threading.Thread(target=lambda: res.update(record_bridge(
-        make_config(connect=[f"tcp/127.0.0.1:{port}"]), "rp", out, stop=stop, ready=ready)))
+        make_config(connect=[f"tcp/127.0.0.1:{port}"]), "rp", out, stop=stop, ready=ready,
+        queue_size=8)))
     th.start()
     try:
         assert p.wait(timeout=120) == 0
@@ -116,7 +119,13 @@ def test_the_recorder_keeps_every_frame(synthetic, tmp_path):
         if p.poll() is None:
             p.kill()
             p.wait()
-    assert res["strain"] == n_frames
+    assert res["strain"] == n_frames and res["queue_dropped"] == 0
+    own = [decode("Status", d) for t, _, _, d in read_messages(out)
+           if t == "spanwise/rp/status" and decode("Status", d).process == "record"]
+    assert own and own[-1].state == "finished"
+    last = dict(zip(own[-1].counter_names, own[-1].counter_values, strict=True))
+    assert last["queue_dropped"] == 0 and last["queue_capacity"] == 8
+    assert last["queue_high"] <= 8
     rec = read_mcap(out)
     assert rec.meta is not None and not rec.truncated
     assert rec.counts()["strain"] == n_frames
