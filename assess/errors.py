@@ -6,7 +6,8 @@ the value, the unit and what is allowed. The CLI turns them into one line and ex
 
 from __future__ import annotations
 
-__all__ = ["ConfigError", "ProfileCoverageError", "SpanwiseError", "check_positive", "check_range"]
+__all__ = ["ConfigError", "ProfileCoverageError", "RecordingError", "SpanwiseError",
+           "check_positive", "check_range"]
 
 
 class SpanwiseError(Exception):
@@ -19,6 +20,15 @@ class ConfigError(SpanwiseError, ValueError):
 
 class ProfileCoverageError(ConfigError):
     """A road profile does not cover every axle from the start to the end of a crossing."""
+
+
+class RecordingError(SpanwiseError):
+    """A recording could not be written (disk full, file too large, I/O error).
+
+    The message names the file, the cause and how many messages are safely on disk; the
+    attributes ``path``, ``errno``, ``strerror``, ``messages`` (given to the recorder) and
+    ``messages_on_disk`` (in complete chunks, readable and recoverable) say the same.
+    """
 
 
 def _fmt(value: object) -> str:

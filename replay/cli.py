@@ -155,6 +155,7 @@ def assess_cmd(file, mapping, span, mass_per_length, youngs_modulus, inertia, da
 @click.option("--seconds", type=float, default=None, help="Stop after this many s.")
 def record_cmd(bridge_name, out_file, connect, zenoh_config, seconds):
     """Record every stream of a bridge from Zenoh to MCAP (flushed every second)."""
+    from assess.errors import RecordingError
     from assess.io.zenoh_session import make_config
     from replay.player import record_bridge
 
@@ -163,4 +164,12 @@ def record_cmd(bridge_name, out_file, connect, zenoh_config, seconds):
         c = record_bridge(cfg, bridge_name, out_file, seconds)
     except KeyboardInterrupt:
         c = {}
+    except RecordingError as exc:  # disk full, file too large, I/O error: one line, exit 2
+        if getattr(exc, "messages_on_disk", 0) == 0:
+            raise
+        p = Path(out_file)
+        err = RecordingError(f"{exc}; recover them onto another disk with: spanwise replay "
+                             f"recover {p} --out OTHER_DISK/{p.stem}.recovered.mcap")
+        err.__dict__.update(exc.__dict__)
+        raise err from exc
     click.echo(f"{out_file}: " + (", ".join(f"{k} {v}" for k, v in c.items()) or "stopped"))

@@ -31,6 +31,7 @@ follow one path whatever the source.
 from __future__ import annotations
 
 import csv
+import io
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -151,6 +152,16 @@ def _mapping(path: str | Path) -> dict:
     for k in ("bridge", "channel"):
         if k not in m:
             raise ConfigError(f"mapping {p}: no [{k}] table")
+    for k in ("bridge", "time", "axles"):
+        if not isinstance(m.get(k, {}), dict):
+            raise ConfigError(f"mapping {p}: {k} = {m[k]!r}: must be a table ([{k}])")
+        f = m.get(k, {}).get("file")
+        if f is not None and not isinstance(f, str):
+            raise ConfigError(f"mapping {p}: [{k}] file = {f!r}: must be a file name (a string)")
+    if not (isinstance(m["channel"], list) and all(isinstance(c, dict) for c in m["channel"])):
+        raise ConfigError(f"mapping {p}: channel must be an array of tables ([[channel]])")
+    if m.get("axles") and "file" not in m["axles"]:
+        raise ConfigError(f"mapping {p}: [axles] needs file = AXLES.csv")
     return m
 
 
@@ -164,7 +175,7 @@ def _span(m: dict, where: Path) -> tuple[float, object]:
     elif "span_m" in b:
         try:
             beam = beam_preset(float(b["span_m"]))
-        except (ConfigError, KeyError, ValueError):
+        except (ConfigError, KeyError, ValueError, TypeError, OverflowError):
             raise ConfigError(f"mapping {where}: [bridge] span_m = {b['span_m']!r}: not a "
                               f"preset span (15, 25, 35, 70 m); give file = BRIDGE.toml") \
                 from None
@@ -186,7 +197,7 @@ def _channels(m: dict, where: Path, span: float, key: str) -> list[dict]:
         try:
             x = float(c["x_m"])
             z = float(c["depth_m"])
-        except (KeyError, TypeError, ValueError):
+        except (KeyError, TypeError, ValueError, OverflowError):
             raise ConfigError(f"mapping {where}: channel {name!r} needs numeric x_m and "
                               f"depth_m (m)") from None
         if not 0.0 < x < span:
@@ -200,16 +211,23 @@ def _channels(m: dict, where: Path, span: float, key: str) -> list[dict]:
             raise ConfigError(f"mapping {where}: channel {name!r} unit = {unit!r}: allowed "
                               f"are {', '.join(_UNITS)}")
         out.append({"name": name, "x": x, "z": z, "scale": _UNITS[unit],
-                    "label": c.get("label", f"g{i + 1:02d}")})
+                    "label": str(c.get("label", f"g{i + 1:02d}"))})
     if not out:
         raise ConfigError(f"mapping {where}: no [[channel]]")
     return out
+
+
+_MAX_T_S = 9.2e9  # |time| in s that int64 ns (the wire's clock) can hold
 
 
 def _check_times(t: np.ndarray, where: str) -> float:
     """Sorted, unique, uniform sample times; returns the sample rate."""
     if t.size < 2:
         raise ConfigError(f"{where}: fewer than 2 samples")
+    bad = np.flatnonzero(~(np.abs(t) < _MAX_T_S))
+    if bad.size:
+        raise ConfigError(f"{where}: time {float(t[bad[0]]):g} s at row {int(bad[0]) + 2}: "
+                          f"must be a finite number of seconds within +-{_MAX_T_S:g} s")
     d = np.diff(t)
     bad = np.flatnonzero(d <= 0)
     if bad.size:
@@ -223,6 +241,8 @@ def _check_times(t: np.ndarray, where: str) -> float:
         k = int(np.argmax(np.abs(d - dt)))
         raise ConfigError(f"{where}: sample interval {d[k]:g} s at row {k + 3} differs from "
                           f"the median {dt:g} s by more than 1 %: resample to a uniform rate")
+    if not math.isfinite(1.0 / dt):
+        raise ConfigError(f"{where}: sample interval {dt:g} s: too small for a sample rate")
     return 1.0 / dt
 
 
@@ -257,20 +277,24 @@ def _axles_csv(m: dict, where: Path) -> list[tuple[int, str]]:
     p = where.parent / a["file"]
     out = []
     try:
-        with p.open(newline="") as fh:
+        with p.open(newline="", encoding="utf-8") as fh:
             for k, row in enumerate(csv.DictReader(fh), start=2):
                 try:
                     t = float(row["t_s"])
                     det = row["detector"].strip()
-                except (KeyError, TypeError, ValueError):
+                except (KeyError, TypeError, ValueError, AttributeError):
                     raise ConfigError(f"axles {p}: row {k} needs numeric t_s and a detector "
                                       f"(entry or exit)") from None
-                if det not in ("entry", "exit") or not math.isfinite(t):
+                if det not in ("entry", "exit") or not abs(t) < _MAX_T_S:
                     raise ConfigError(f"axles {p}: row {k}: detector = {det!r}, t_s = {t!r}: "
                                       f"allowed are entry and exit, finite seconds")
                 out.append((int(round(t * 1e9)), det))
     except FileNotFoundError:
         raise ConfigError(f"axles {p}: not found") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"axles {p}: not UTF-8 text (byte {exc.start})") from None
+    except OSError as exc:  # a directory, no permission
+        raise ConfigError(f"axles {p}: cannot read ({exc.strerror})") from None
     return sorted(out)
 
 
@@ -285,9 +309,11 @@ def read_csv(path: str | Path, mapping: str | Path) -> Recording:
     if tcol is None and "sample_rate_hz" not in tm:
         raise ConfigError(f"mapping {mp_}: [time] needs column (s) or sample_rate_hz")
     try:
-        fh = p.open(newline="")
+        fh = io.StringIO(p.read_bytes().decode("utf-8"), newline="")
     except FileNotFoundError:
         raise ConfigError(f"recording {p}: not found") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"recording {p}: not UTF-8 text (byte {exc.start})") from None
     with fh:
         r = csv.reader(fh)
         try:
@@ -316,15 +342,26 @@ def read_csv(path: str | Path, mapping: str | Path) -> Recording:
                 raise ConfigError(f"recording {p}: row {k}, column {bad!r}: not a number "
                                   f"(empty cells are missing samples; text is not allowed)") \
                     from None
+    if not rows_y:
+        raise ConfigError(f"recording {p}: no data rows after the header")
     y = np.array(rows_y, float) * np.array([c["scale"] for c in chans])
     if tcol:
         t = np.array(rows_t, float)
         rate = _check_times(t, f"recording {p}")
         t0 = t[0]
     else:
-        rate, t0 = float(tm["sample_rate_hz"]), float(tm.get("start_s", 0.0))
-        if not rate > 0:
-            raise ConfigError(f"mapping {mp_}: sample_rate_hz = {rate!r}: must be > 0")
+        try:
+            rate, t0 = float(tm["sample_rate_hz"]), float(tm.get("start_s", 0.0))
+        except (TypeError, ValueError, OverflowError):
+            raise ConfigError(f"mapping {mp_}: [time] sample_rate_hz (Hz) and start_s (s) "
+                              f"must be numbers") from None
+        if not (rate > 0 and math.isfinite(rate)):
+            raise ConfigError(f"mapping {mp_}: sample_rate_hz = {rate!r}: must be finite "
+                              f"and > 0")
+        t_end = t0 + (y.shape[0] - 1) / rate
+        if not (abs(t0) < _MAX_T_S and abs(t_end) < _MAX_T_S):
+            raise ConfigError(f"mapping {mp_}: start_s = {t0!r}: the samples' times must be "
+                              f"finite and within +-{_MAX_T_S:g} s")
     bridge = str(m["bridge"].get("name", p.stem))
     return _from_arrays(str(p), bridge, beam, chans, int(round(t0 * 1e9)), rate, y,
                         _axles_csv(m, mp_))

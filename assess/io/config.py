@@ -48,6 +48,12 @@ def read_toml(path: str | Path, label: str) -> dict:
         raise ConfigError(f"{label} {p}: not found") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{label} {p}: not valid TOML ({exc})") from None
+    except UnicodeDecodeError as exc:  # TOML is UTF-8 text
+        raise ConfigError(f"{label} {p}: not UTF-8 text (byte {exc.start})") from None
+    except RecursionError:  # tomllib parses nested arrays and tables recursively
+        raise ConfigError(f"{label} {p}: not valid TOML (nested too deeply)") from None
+    except OSError as exc:  # a directory, no permission
+        raise ConfigError(f"{label} {p}: cannot read ({exc.strerror})") from None
 
 
 def _read_toml(path: str | Path, table: str) -> dict:
@@ -59,6 +65,14 @@ def _read_toml(path: str | Path, table: str) -> dict:
     if extra:
         raise ConfigError(f"{table} file {p}: unknown table(s) {', '.join(extra)}")
     return data[table]
+
+
+def _float(val: int | float, where: str) -> float:
+    try:
+        return float(val)
+    except OverflowError:  # a TOML integer beyond what a float holds
+        raise ConfigError(f"{where}: an integer of {len(str(val))} digits is too large "
+                          f"(at most 1.8e308)") from None
 
 
 def _build(cls, values: dict, where: str, skip=()):
@@ -81,11 +95,11 @@ def _build(cls, values: dict, where: str, skip=()):
                 isinstance(v, int | float) and not isinstance(v, bool) for v in val
             ):
                 raise ConfigError(f"{where}.{key} = {val!r}: must be a list of numbers")
-            val = tuple(float(v) for v in val)
+            val = tuple(_float(v, f"{where}.{key}") for v in val)
         elif isinstance(val, bool) or not isinstance(val, int | float):
             raise ConfigError(f"{where}.{key} = {val!r}: must be a number")
         else:
-            val = float(val)
+            val = _float(val, f"{where}.{key}")
         kwargs[key] = val
     try:
         return cls(**kwargs)
@@ -106,7 +120,7 @@ def load_vehicle(path: str | Path):
     """Read a vehicle TOML file (module docstring) into a vehicle model."""
     values = _read_toml(path, "vehicle")
     kind = values.get("type", "articulated-truck")
-    if kind not in VEHICLE_TYPES:
+    if not isinstance(kind, str) or kind not in VEHICLE_TYPES:
         raise ConfigError(
             f"vehicle file {path}: vehicle.type = {kind!r}; allowed are "
             + ", ".join(VEHICLE_TYPES)
@@ -122,9 +136,11 @@ def load_profile_csv(path: str | Path) -> RoadProfile:
     """
     p = Path(path)
     try:
-        text = p.read_text()
+        text = p.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise ConfigError(f"profile file {p}: not found") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"profile file {p}: not UTF-8 text (byte {exc.start})") from None
     lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
     if not lines:
         raise ConfigError(f"profile file {p}: empty")

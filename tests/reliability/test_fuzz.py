@@ -8,6 +8,7 @@ from hypothesis import strategies as st
 
 from assess.errors import ConfigError
 from assess.io.config import load_bridge, load_profile_csv, load_vehicle
+from assess.io.recording import read_messages, recording_is_complete
 from assess.model import beam_preset
 from assess.node import NodeCounters, assessor_for, handle
 from assess.wire import StrainBlock, encode, encode_strain
@@ -108,3 +109,118 @@ def test_profile_csv_on_any_text(tmp_path_factory, text):
         load_profile_csv(p)
     except ConfigError:
         pass
+
+
+# -- regression cases of benchmarks/fuzz.py (atheris): each input once raised another error ----
+# MCAP: a damaged chunk (magic, then one Chunk record, no footer); the mcap reader raised
+MCAP = b"\x89MCAP0\r\n\x06"
+DAMAGED_MCAP = {
+    "zstd: ZstdError": MCAP + b"6" + b"\0" * 23 + b"\x10" + b"\0" * 11 + b"\x04\0\0\0zstd\n"
+    + b"\0" * 7 + b"(\xb5/\xfd\0\0junk",
+    "lz4: RuntimeError": MCAP + b"3" + b"\0" * 23 + b"\x10" + b"\0" * 11 + b"\x03\0\0\0lz4\x08"
+    + b"\0" * 7 + b'\x04"M\x18junk',
+    "data length 2**62: MemoryError": MCAP + b"(" + b"\0" * 23 + b"\x10" + b"\0" * 22 + b"@",
+    "record length 2**64 - 1: OverflowError": MCAP + b"1" + b"\0" * 23 + b"\x10" + b"\0" * 15
+    + b"\t" + b"\0" * 7 + b"\x7f" + b"\xff" * 8,
+}
+
+
+@pytest.mark.parametrize("data", DAMAGED_MCAP.values(), ids=DAMAGED_MCAP)
+def test_mcap_reader_on_damaged_chunks(tmp_path, data):
+    p = tmp_path / "x.mcap"
+    p.write_bytes(data)
+    assert list(read_messages(p)) == []
+    assert recording_is_complete(p) is False
+    with pytest.raises(ConfigError, match="no spanwise messages"):
+        read_mcap(p)
+
+
+def _csv_input(d, data: bytes):
+    """The fuzzer's csv input: mapping, CSV, axles.csv and b.toml, separated by NUL bytes."""
+    parts = data.split(b"\0", 3)
+    for name, part in zip(("m.toml", "d.csv", "axles.csv", "b.toml"), parts, strict=False):
+        (d / name).write_bytes(part)
+    return d / "d.csv", d / "m.toml"
+
+
+M = b'[bridge]\nspan_m = 25.0\n[time]\ncolumn = "t"\n[[channel]]\ncolumn = "SG1"\nx_m = 10.0\n' \
+    b'depth_m = 0.74\n'
+CSV = b"t,SG1\n0,1\n0.001,2\n"
+BAD_CSV = {  # (input, what the ConfigError says); [fuzzer] where the fuzzer found it
+    "no data rows [fuzzer]": (M + b"\0t,SG1\n", "no data rows"),
+    "bridge file a number [fuzzer]": (b"[bridge]\nfile = 1500.0\n[[channel]]\n\0" + CSV,
+                                      "must be a file name"),
+    "axle row without detector [fuzzer]": (M + b'[axles]\nfile = "axles.csv"\n\0' + CSV
+                                           + b"\0t_s,detector\n2.010\n", "row 2 needs numeric"),
+    "mapping not UTF-8 [fuzzer]": (M + b'name = "Br\xfccke"\n\0' + CSV, "not UTF-8"),
+    "CSV not UTF-8": (M + b"\0t,SG1\xb5\n0,1\n", "not UTF-8"),
+    "axles not UTF-8": (M + b'[axles]\nfile = "axles.csv"\n\0' + CSV + b"\0t_s,d\xe9tector\n",
+                        "not UTF-8"),
+    "bridge not a table": (M.replace(b"[bridge]\nspan_m = 25.0\n", b"bridge = 1\n") + b"\0" + CSV,
+                           "must be a table"),
+    "time not a table": (b'time = "t"\n' + M.replace(b'[time]\ncolumn = "t"\n', b"") + b"\0"
+                         + CSV, "must be a table"),
+    "channel not tables": (b"channel = 5\n" + M.split(b"[[channel]]")[0] + b"\0" + CSV,
+                           "array of tables"),
+    "axles without file": (M + b"[axles]\nt = 1\n\0" + CSV, "needs file"),
+    "span_m a list": (M.replace(b"25.0", b"[25.0]") + b"\0" + CSV, "not a preset span"),
+    "span_m a 401-digit integer": (M.replace(b"25.0", b"1" + b"0" * 400) + b"\0" + CSV,
+                                   "not a preset span"),
+    "x_m a 401-digit integer": (M.replace(b"10.0", b"1" + b"0" * 400) + b"\0" + CSV,
+                                "numeric x_m"),
+    "sample rate text": (M.replace(b'column = "t"', b'sample_rate_hz = "fast"') + b"\0SG1\n1\n",
+                         "must be numbers"),
+    "sample rate inf": (M.replace(b'column = "t"', b"sample_rate_hz = inf") + b"\0SG1\n1\n",
+                        "must be finite and > 0"),
+    "start inf": (M.replace(b'column = "t"', b"sample_rate_hz = 1e3\nstart_s = inf")
+                  + b"\0SG1\n1\n", "start_s = inf"),
+    "time nan": (M + b"\0t,SG1\nnan,1\nnan,2\n", "time nan s at row 2"),
+    "time beyond int64 ns": (M + b"\0t,SG1\n1e10,1\n1.000001e10,2\n", "time 1e+10 s at row 2"),
+    "sample interval 5e-324 s": (M + b"\0t,SG1\n0,1\n5e-324,2\n", "too small"),
+    "axle time 1e300 s": (M + b'[axles]\nfile = "axles.csv"\n\0' + CSV
+                          + b"\0t_s,detector\n1e300,entry\n", "finite seconds"),
+    "axles file a directory": (M + b'[axles]\nfile = ""\n\0' + CSV, "cannot read"),
+    "bridge file a directory": (M.replace(b"span_m = 25.0", b'file = ""') + b"\0" + CSV,
+                                "cannot read"),
+    "TOML nested too deeply": (b"a = " + b"[" * 5000 + b"]" * 5000 + b"\0" + CSV,
+                               "nested too deeply"),
+}
+
+
+@pytest.mark.parametrize("data, message", BAD_CSV.values(), ids=BAD_CSV)
+def test_csv_reader_regressions(tmp_path, data, message):
+    with pytest.raises(ConfigError, match=message.replace("+", r"\+")):
+        read_csv(*_csv_input(tmp_path, data))
+
+
+def test_csv_channel_label_that_is_not_a_string(tmp_path):
+    rec = read_csv(*_csv_input(tmp_path, M + b"label = 5\n\0" + CSV))  # was a protobuf TypeError
+    assert list(rec.meta_message().gauge_names) == ["5"]
+
+
+BAD_CONFIG = {  # (loader, input, what the ConfigError says)
+    "vehicle type a list [fuzzer]": (load_vehicle, b"##em).\n[vehicle]\ntype =  [449e3]   #m",
+                                     "vehicle.type = \\[449000.0\\]"),
+    "bridge not UTF-8 [fuzzer]": (load_bridge, b'[bridge]\nname = "\xff"\nspan = 25.0\n',
+                                  "not UTF-8"),
+    "vehicle not UTF-8": (load_vehicle, b"[vehicle]\n# \xb5\n", "not UTF-8"),
+    "profile not UTF-8": (load_profile_csv, b"x_m,r_m\n0,0\xb5\n", "not UTF-8"),
+    "span a 401-digit integer": (load_bridge, b"[bridge]\nmass_per_length = 1.0\nspan = 1"
+                                 + b"0" * 400, "401 digits is too large"),
+    "loads a 401-digit integer": (load_vehicle, b'[vehicle]\ntype = "moving-force"\nloads = [1'
+                                  + b"0" * 400 + b"]\noffsets = [0.0]", "401 digits"),
+    "nested too deeply": (load_bridge, b"[bridge]\na = " + b"[" * 5000, "nested too deeply"),
+}
+
+
+@pytest.mark.parametrize("load, data, message", BAD_CONFIG.values(), ids=BAD_CONFIG)
+def test_config_loader_regressions(tmp_path, load, data, message):
+    p = tmp_path / "f.toml"
+    p.write_bytes(data)
+    with pytest.raises(ConfigError, match=message):
+        load(p)
+
+
+def test_config_loader_on_a_directory(tmp_path):
+    with pytest.raises(ConfigError, match="cannot read"):
+        load_bridge(tmp_path)
