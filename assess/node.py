@@ -3,13 +3,13 @@
 This is the one place that joins the network (Zenoh), the estimation, the recording (MCAP)
 and the view (Rerun). The node
 
-- subscribes to spanwise/<bridge>/strain, /axles, /truth and /status (truth and the sensors'
-  status are recorded, never read by the estimator);
+- subscribes to spanwise/<bridge>/strain, /axles, /truth and /status (the sensors' status;
+  truth and status are recorded, never read by the estimator);
 - feeds every frame and axle passage to an :class:`~assess.estimation.online.OnlineAssessor`,
   which assesses each crossing as soon as its last axle has left the span;
 - publishes each crossing's Assessment on spanwise/<bridge>/assessment and its own Status
   (frames in, frames rejected and lost, restarts, lag, filter health) every second on
-  spanwise/<bridge>/status, with a liveliness token spanwise/<bridge>/alive/node;
+  spanwise/<bridge>/status/node, with a liveliness token spanwise/<bridge>/alive/node;
 - writes every input and output to an MCAP file, flushed at least every second;
 - logs strains, the moment along the span, the COP, the axles and the factors to Rerun.
 
@@ -263,7 +263,7 @@ class AssessmentNode:
             enc = zenoh.Encoding.APPLICATION_PROTOBUF
             pub_a = s.declare_publisher(key(self.bridge, "assessment"), encoding=enc,
                                         congestion_control=zenoh.CongestionControl.BLOCK)
-            pub_s = s.declare_publisher(key(self.bridge, "status"), encoding=enc)
+            pub_s = s.declare_publisher(key(self.bridge, "status/node"), encoding=enc)
             def ask_meta():  # recorded, so that the file is self-describing
                 for r in s.get(key(self.bridge, "meta"), timeout=0.3):
                     if r.ok:
@@ -303,13 +303,14 @@ class AssessmentNode:
                     if until_finished and self.sensors_finished.is_set() and done_at is None:
                         done_at = time.monotonic() + 0.5  # let the last messages in
             finally:
-                for sub in subs:  # what is already in is still recorded and assessed
+                for sub in subs:
                     sub.undeclare()
-                while not self.q.empty():
-                    self._process(self.q.get_nowait(), rec, pub_a)
-                if done_at is not None:  # the sensors finished: nothing more will come
-                    self._emit(self.assessor.finish(), rec, pub_a, time.monotonic())
-                self._status(pub_s, rec, "finished")
+                if rec.error is None:  # (a failed recording stops the node: nothing to add)
+                    while not self.q.empty():  # what is already in is recorded and assessed
+                        self._process(self.q.get_nowait(), rec, pub_a)
+                    if done_at is not None:  # the sensors finished: nothing more will come
+                        self._emit(self.assessor.finish(), rec, pub_a, time.monotonic())
+                    self._status(pub_s, rec, "finished")
                 alive.undeclare()
                 token.undeclare()
                 pub_a.undeclare()
@@ -466,7 +467,7 @@ class AssessmentNode:
                       state=state, counter_names=list(c),
                       counter_values=[max(int(v), 0) for v in c.values()])
         pub.put(data)
-        rec.write(key(self.bridge, "status"), "Status", data, time.time_ns())
+        rec.write(key(self.bridge, "status/node"), "Status", data, time.time_ns())
         self.lag_max_s = 0.0
 
     def _health(self) -> int:

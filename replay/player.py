@@ -79,8 +79,8 @@ def record_bridge(cfg, bridge: str, out, seconds: float | None = None,
     stream (and ``queue_dropped``, the messages the full inbox had to drop).
 
     The recorder publishes its own Status (process "record": messages written, inbox depth
-    and drops) every ``status_every_s`` on spanwise/<bridge>/status, or on
-    spanwise/recorder/status when recording every bridge; it is recorded too."""
+    and drops) every ``status_every_s`` on spanwise/<bridge>/status/record, or on
+    spanwise/recorder/status/record when recording every bridge; it is recorded too."""
     import zenoh
 
     from assess.io.inbox import Inbox
@@ -92,7 +92,7 @@ def record_bridge(cfg, bridge: str, out, seconds: float | None = None,
              "status": "Status", "assessment": "Assessment", "meta": "BridgeMeta"}
     every = bridge == "*"
     expr = "spanwise/**" if every else key(bridge, "**")
-    status_key = "spanwise/recorder/status" if every else key(bridge, "status")
+    status_key = key("recorder" if every else bridge, "status/record")
     inbox = Inbox(queue_size, queue_block_s)
     stop = stop or threading.Event()
     counts: dict[str, int] = {}
@@ -100,7 +100,7 @@ def record_bridge(cfg, bridge: str, out, seconds: float | None = None,
 
     def write(rec, topic, data, t_ns):
         stream = topic.split("/", 2)[-1]
-        name = names.get(stream)
+        name = names.get(stream.split("/")[0] if stream.startswith("status/") else stream)
         ok = name is not None
         if ok:
             try:

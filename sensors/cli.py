@@ -107,19 +107,23 @@ def simulate_cmd(out_file, **kw):
               help="Zenoh JSON5 configuration (routers elsewhere, TLS, access control).")
 @click.option("--wait-subscriber", type=float, default=0.0, show_default=True,
               help="Wait up to this many s for a strain subscriber before starting.")
-def run_cmd(speedup, afap, listen, zenoh_config, wait_subscriber, **kw):
+@click.option("--seconds", type=float, default=None,
+              help="Stop after this many s of data (before the trucks run out).")
+def run_cmd(speedup, afap, listen, zenoh_config, wait_subscriber, seconds, **kw):
     """Publish a simulated bridge's streams over Zenoh (peer on loopback by default)."""
     from assess.io.zenoh_session import make_config
     from sensors.service import meta_message, publish, stream_items
 
     if not afap and not speedup > 0:
         raise ConfigError(f"speedup = {speedup:g}: must be > 0")
+    if seconds is not None and not seconds > 0:
+        raise ConfigError(f"seconds = {seconds:g} s: must be > 0")
     sim, beam, g = _simulation(**kw)
     cfg = make_config(listen=[listen] if not zenoh_config else (), config_file=zenoh_config)
     t = time.perf_counter()
     counts = publish(stream_items(sim), sim.bridge, meta_message(sim.bridge, beam, g,
                                                                  "simulation"),
-                     cfg, None if afap else speedup, wait_subscriber)
+                     cfg, None if afap else speedup, wait_subscriber, seconds=seconds)
     click.echo(f"published {counts['strain']} strain frames, {counts['axles']} axle events, "
                f"{counts['truth']} crossings in {time.perf_counter() - t:.1f} s "
                f"({counts['late']} late)")
@@ -189,9 +193,9 @@ def tail_cmd(bridge_name, connect, zenoh_config, count, seconds, as_json):
                     show({"stream": "truth", "crossing": m.crossing, "daf": round(m.daf, 4),
                           "fdaf": round(m.fdaf, 4), "cop_m": m.cop_m,
                           "speed_kmh": round(m.speed_ms * 3.6, 1)})
-                elif stream == "status":
+                elif k.split("/")[2:3] == ["status"]:  # the sensors', status/node, ...
                     m = decode("Status", data)
-                    show({"stream": "status", "state": m.state,
+                    show({"stream": "status", "process": m.process, "state": m.state,
                           **dict(zip(m.counter_names, m.counter_values, strict=False))})
                 else:
                     continue

@@ -90,8 +90,10 @@ def record(items: Iterable[StreamItem], bridge: str, meta: bytes, path, t0_ns: i
 
 def publish(items: Iterable[StreamItem], bridge: str, meta: bytes, cfg, speedup: float | None,
             wait_subscriber_s: float = 0.0, status_every_s: float = 1.0,
-            on_item: Callable[[StreamItem], None] | None = None) -> dict:
-    """Publish a bridge's streams over Zenoh; ``speedup`` None = as fast as possible.
+            on_item: Callable[[StreamItem], None] | None = None,
+            seconds: float | None = None) -> dict:
+    """Publish a bridge's streams over Zenoh; ``speedup`` None = as fast as possible;
+    ``seconds``: stop after that much data (the data's own clock).
 
     Returns the counters (also published on /status every ``status_every_s``)."""
     import zenoh
@@ -132,6 +134,8 @@ def publish(items: Iterable[StreamItem], bridge: str, meta: bytes, cfg, speedup:
 
         status("running")
         for it in items:
+            if seconds is not None and it.t_ns > seconds * 1e9:
+                break
             if speedup:
                 due = start + it.t_ns / 1e9 / speedup
                 delay = due - time.monotonic()

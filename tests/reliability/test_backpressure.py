@@ -82,7 +82,7 @@ def _flood(bridge, tmp_path, wait_until, **inbox):
         qbl.undeclare()
     sent = sum(it.stream == "strain" for it in items)
     status = [decode("Status", d) for t, _, _, d in read_messages(node.mcap_path)
-              if t == "spanwise/bp/status"]
+              if t == "spanwise/bp/status/node"]
     last = dict(zip(status[-1].counter_names, status[-1].counter_values, strict=True))
     return node, sent, last
 

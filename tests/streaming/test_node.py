@@ -105,7 +105,7 @@ def test_node_live_equals_offline_and_the_view_reads_back(tmp_path, wait_until):
     assert len(truths) == 3, "the truth is recorded (for scoring) though never used"
     topics = {t for t, _, _, _ in msgs}
     assert {"spanwise/n1/strain", "spanwise/n1/axles", "spanwise/n1/assessment",
-            "spanwise/n1/status", "spanwise/n1/meta"} <= topics
+            "spanwise/n1/status", "spanwise/n1/status/node", "spanwise/n1/meta"} <= topics
     # the view
     rrd = tmp_path / "node.rrd"
     _, fdaf = rrd_column(rrd, "/crossing/fdaf", "Scalars:scalars")
@@ -189,6 +189,6 @@ def test_bad_frames_a_silent_gauge_and_a_restart_are_survived(tmp_path, wait_unt
     _, text = rrd_column(tmp_path / "node.rrd", "/events", "TextLog:text")
     joined = " ".join(v[0] for v in text)
     assert "rejected" in joined and "restarted" in joined and "silent" in joined
-    status = [decode("Status", d) for t, _, _, d in msgs if t == "spanwise/f1/status"]
+    status = [decode("Status", d) for t, _, _, d in msgs if t == "spanwise/f1/status/node"]
     last = dict(zip(status[-1].counter_names, status[-1].counter_values, strict=True))
     assert last["frames_rejected"] == 2 and last["restarts"] == 1 and last["crossings"] == 4

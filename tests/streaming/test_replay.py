@@ -121,7 +121,7 @@ def test_the_recorder_keeps_every_frame(synthetic, tmp_path):
             p.wait()
     assert res["strain"] == n_frames and res["queue_dropped"] == 0
     own = [decode("Status", d) for t, _, _, d in read_messages(out)
-           if t == "spanwise/rp/status" and decode("Status", d).process == "record"]
+           if t == "spanwise/rp/status/record"]
     assert own and own[-1].state == "finished"
     last = dict(zip(own[-1].counter_names, own[-1].counter_values, strict=True))
     assert last["queue_dropped"] == 0 and last["queue_capacity"] == 8

@@ -4,15 +4,18 @@ publish its measurements; only the node may read them and publish assessments.""
 
 import queue
 import shutil
+import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+from assess.io.recording import read_messages
 from assess.io.zenoh_session import fill_template, free_port, key, make_config, open_session
-from assess.wire import decode_strain
+from assess.wire import StrainBlock, decode, decode_strain, encode, encode_strain
 
 ROOT = Path(__file__).resolve().parents[2]
 DEPLOY = ROOT / "examples" / "deploy"
@@ -26,11 +29,13 @@ def deployment(tmp_path):
     certs = tmp_path / "certs"
     subprocess.run(["bash", str(DEPLOY / "make_certs.sh"), str(certs)], check=True, timeout=60)
     users = tmp_path / "users.txt"
-    users.write_text("router:router\nsensor-b9:s3cret\nnode-b9:n0de\nintruder:bad\n")
+    users.write_text("router:router\nsensor-b9:s3cret\nnode-b9:n0de\nrecord-b9:rec0rd\n"
+                     "intruder:bad\n")
     port = free_port()
     base = {"CERTS": certs, "PORT": port, "BRIDGE": "b9", "USERS": users}
     cfg = {"router": fill_template(DEPLOY / "router.json5", tmp_path / "router.json5", **base)}
-    for who, pw in (("sensor-b9", "s3cret"), ("node-b9", "n0de"), ("intruder", "bad")):
+    for who, pw in (("sensor-b9", "s3cret"), ("node-b9", "n0de"), ("record-b9", "rec0rd"),
+                    ("intruder", "bad")):
         cfg[who] = fill_template(DEPLOY / "client.json5", tmp_path / f"{who}.json5", USER=who,
                                  PASSWORD=pw, **base)
     router = subprocess.Popen([EXE, "router", "--zenoh-config", str(cfg["router"])],
@@ -80,3 +85,71 @@ def test_sensor_may_not_publish_assessments(deployment):
         time.sleep(0.5)
         assert q.qsize() == 0
         sub.undeclare()
+
+
+def test_the_node_and_the_recorder_under_access_control(deployment, tmp_path):
+    """The real node and recorder processes, each with its own user, while the sensors run:
+    forged strain frames and assessments from a client without rights, an assessment from
+    the sensor and a strain frame from the node (each denied by the router) reach neither
+    the node nor the recording. Everything the sensors and the node publish does."""
+    out = tmp_path / "node"
+    errs = {n: (tmp_path / f"{n}.err").open("w") for n in ("node", "sensor")}
+    node = subprocess.Popen([EXE, "node", "--name", "b9", "--zenoh-config",
+                             str(deployment["node-b9"]), "--out", str(out), "--no-rerun",
+                             "--meta-timeout", "60"],
+                            stdout=subprocess.DEVNULL, stderr=errs["node"])
+    rec_file = tmp_path / "rec.mcap"
+    rec = subprocess.Popen([EXE, "record", "--name", "b9", "--zenoh-config",
+                            str(deployment["record-b9"]), "--out", str(rec_file)],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    sensor = subprocess.Popen(
+        [EXE, "sensors", "run", "--name", "b9", "--crossings", "2", "--road", "A",
+         "--gauges", "5", "--speedup", "4", "--wait-subscriber", "30", "--zenoh-config",
+         str(deployment["sensor-b9"])], stdout=subprocess.DEVNULL,
+        stderr=errs["sensor"])
+    forged = encode_strain(StrainBlock("b9", 7, 0, 1000.0, np.full((50, 5), 1e-3, np.float32)))
+    fake = encode("Assessment", bridge="b9", crossing=99, fdaf=9.0)
+    try:
+        with open_session(make_config(config_file=str(deployment["intruder"]))) as intr, \
+                open_session(make_config(config_file=str(deployment["sensor-b9"]))) as sen, \
+                open_session(make_config(config_file=str(deployment["node-b9"]))) as nd:
+            t_end = time.monotonic() + 20
+            while time.monotonic() < t_end and sensor.poll() is None:
+                intr.put(key("b9", "strain"), forged)
+                intr.put(key("b9", "assessment"), fake)
+                sen.put(key("b9", "assessment"), fake)
+                nd.put(key("b9", "strain"), forged)
+                time.sleep(0.2)
+        assert sensor.wait(timeout=120) == 0, (tmp_path / "sensor.err").read_text()
+        assert node.wait(timeout=60) == 0, (tmp_path / "node.err").read_text()  # as sensors end
+        time.sleep(1.0)
+        rec.send_signal(signal.SIGINT)
+        rec.wait(timeout=30)
+    finally:
+        for p in (sensor, node, rec):
+            if p.poll() is None:
+                p.kill()
+            p.wait()
+        for f in errs.values():
+            f.close()
+    node_msgs = list(read_messages(out / "node.mcap"))
+    rec_msgs = list(read_messages(rec_file))
+    for msgs in (node_msgs, rec_msgs):
+        seqs = [decode_strain(d).seq for t, _, _, d in msgs if t == "spanwise/b9/strain"]
+        # the node subscribes once the sensors' meta has answered: it may start a few frames in
+        assert seqs and seqs == list(range(seqs[0], seqs[0] + len(seqs))), \
+            "exactly the sensor's frames, in order: no forged frame among them"
+        assert not any(t.endswith("/rejected") for t, _, _, _ in msgs)
+    assert decode_strain(next(d for t, _, _, d in rec_msgs if t.endswith("/strain"))).seq == 1
+    node_status = [decode("Status", d) for t, _, _, d in node_msgs
+                   if t == "spanwise/b9/status/node"]
+    last = dict(zip(node_status[-1].counter_names, node_status[-1].counter_values,
+                    strict=True))
+    assert last["crossings"] == 2 and last["restarts"] == 0 and last["duplicates"] == 0
+    assert last["frames_rejected"] == 0
+    assessed = [decode("Assessment", d) for t, _, _, d in rec_msgs
+                if t == "spanwise/b9/assessment"]
+    assert [a.crossing for a in assessed] == [0, 1], "the node's assessments, none forged"
+    assert all(a.fdaf < 2 for a in assessed)
+    assert any(t == "spanwise/b9/status/record" for t, _, _, _ in rec_msgs), \
+        "the recorder may publish its own status"
