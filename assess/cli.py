@@ -721,7 +721,8 @@ def node(span, mass_per_length, youngs_modulus, inertia, damping, bridge_file, b
 
     n = AssessmentNode(cfg, bridge_name, assessor, names, out, rerun=not no_rerun,
                        spawn=spawn, serve=serve, bind=bind, grpc_port=grpc_port,
-                       web_port=web_port, on_result=show)
+                       web_port=web_port, on_result=show,
+                       on_event=lambda text: click.echo(f"event: {text}"))
     click.echo(f"node: bridge {bridge_name!r}, {len(xs)} gauges, {beam.span:g} m span, "
                f"recording to {out}/" + (f"; web viewer http://{bind}:{web_port}"
                                          if serve else ""))

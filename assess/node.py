@@ -58,6 +58,7 @@ class NodeCounters:
     clock_jumps: int = 0  # consecutive frames whose times do not follow
     axle_events: int = 0
     silent_gauges: int = 0  # gauges with no finite sample in the last frame
+    sensors_gone: int = 0  # the sensors' liveliness token went (process or link down)
     last_seq: int = 0
     last_t0_ns: int = 0
     last_frame_ns: float = 0.0
@@ -71,7 +72,7 @@ class NodeCounters:
                 **{f"rejected_{k}": v for k, v in self.frames.items() if k != "ok"},
                 "frames_lost": self.frames_lost, "restarts": self.restarts,
                 "out_of_order": self.out_of_order, "duplicates": self.duplicates,
-                "clock_jumps": self.clock_jumps,
+                "clock_jumps": self.clock_jumps, "sensors_gone": self.sensors_gone,
                 "axle_events": self.axle_events, "silent_gauges": self.silent_gauges}
 
     def sequence(self, b) -> str:
@@ -237,7 +238,8 @@ class AssessmentNode:
         return cb
 
     def _alive(self, sample):
-        self.q.put("alive", ("alive", f"{sample.kind} {sample.key_expr}".encode(),
+        kind = str(sample.kind).rsplit(".", 1)[-1]  # PUT (up) or DELETE (gone)
+        self.q.put("alive", ("alive", f"{kind} {sample.key_expr}".encode(),
                              time.time_ns(), time.monotonic()))
 
     # -- the worker ------------------------------------------------------------------------
@@ -363,6 +365,8 @@ class AssessmentNode:
         self.lag_max_s = max(self.lag_max_s, time.monotonic() - recv_mono)
         if stream == "alive":
             text = data.decode()
+            if "DELETE" in text:
+                self.counters.sensors_gone += 1
             self._event(None, f"sensors liveliness: {text}", "INFO" if "PUT" in text
                         else "WARN")
             return

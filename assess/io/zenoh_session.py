@@ -55,8 +55,15 @@ def make_config(listen=(), connect=(), mode: str = "peer", config_file: str | No
         }))
     cfg.insert_json5("scouting/multicast/enabled", "false")
     cfg.insert_json5("scouting/gossip/enabled", "false")
-    if lease_ms is not None and config_file is None:
-        cfg.insert_json5("transport/link/tx/lease", str(int(lease_ms)))
+    if config_file is None:
+        if lease_ms is not None:
+            cfg.insert_json5("transport/link/tx/lease", str(int(lease_ms)))
+        # a lost link is retried every 0.25 s, doubling up to 1 s (Zenoh's own: 1 s up to
+        # 4 s, so ~3.5 s to reconnect on loopback instead of ~0.3 s), and an attempt that
+        # gets no answer gives up after 2 s (not 10 s)
+        cfg.insert_json5("connect/retry", "{period_init_ms: 250, period_max_ms: 1000, "
+                                          "period_increase_factor: 2}")
+        cfg.insert_json5("transport/unicast/open_timeout", "2000")
     return cfg
 
 
