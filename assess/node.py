@@ -191,7 +191,8 @@ class AssessmentNode:
     assessor : OnlineAssessor
     gauge_names : list of str
     out_dir : path
-        Where <name>.mcap and <name>.rrd go (node.mcap and node.rrd by default).
+        Where <name>.mcap and <name>.rrd go (node.mcap and node.rrd by default; if either
+        exists, node.1.mcap and node.1.rrd, and so on: nothing is overwritten).
     rerun : bool
         Log to Rerun (node.rrd, plus a viewer with ``spawn`` or ``serve``).
     queue_size, queue_block_s : int, float
@@ -208,8 +209,12 @@ class AssessmentNode:
         self.cfg, self.bridge, self.assessor = zenoh_config, bridge, assessor
         self.out_dir = Path(out_dir)
         self.out_dir.mkdir(parents=True, exist_ok=True)
-        self.mcap_path = self.out_dir / f"{name}.mcap"
-        self.rrd_path = self.out_dir / f"{name}.rrd" if rerun else None
+        from assess.io.recording import free_name
+
+        # never over an earlier run's files (a restarted node: node.1.mcap, node.1.rrd, ...)
+        self.mcap_path, rrd = free_name(self.out_dir / f"{name}.mcap",
+                                        self.out_dir / f"{name}.rrd")
+        self.rrd_path = rrd if rerun else None
         self.gauge_names = list(gauge_names)
         self.rerun_opts = dict(spawn=spawn, serve=serve, bind=bind, grpc_port=grpc_port,
                                web_port=web_port)

@@ -147,7 +147,7 @@ def assess_cmd(file, mapping, span, mass_per_length, youngs_modulus, inertia, da
 @click.option("--name", "bridge_name", default="bridge1", show_default=True,
               help="Bridge name: records spanwise/<name>/**.")
 @click.option("--out", "out_file", type=click.Path(dir_okay=False), required=True,
-              help="MCAP file to write.")
+              help="MCAP file to write (if it exists: FILE.1.mcap, ... ; never overwritten).")
 @click.option("--connect", default=f"tcp/127.0.0.1:{DEFAULT_PORT}", show_default=True,
               help="Zenoh endpoint to connect to.")
 @click.option("--zenoh-config", type=click.Path(dir_okay=False), default=None,
@@ -156,10 +156,13 @@ def assess_cmd(file, mapping, span, mass_per_length, youngs_modulus, inertia, da
 def record_cmd(bridge_name, out_file, connect, zenoh_config, seconds):
     """Record every stream of a bridge from Zenoh to MCAP (flushed every second)."""
     from assess.errors import RecordingError
+    from assess.io.recording import free_name
     from assess.io.zenoh_session import make_config
     from replay.player import record_bridge
 
     cfg = make_config(connect=[connect] if not zenoh_config else (), config_file=zenoh_config)
+    out_file = free_name(out_file)[0]
+    click.echo(f"recording to {out_file}")
     try:
         c = record_bridge(cfg, bridge_name, out_file, seconds)
     except KeyboardInterrupt:

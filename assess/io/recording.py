@@ -24,7 +24,7 @@ from zstandard import ZstdError
 from assess.errors import ConfigError, RecordingError
 from assess.wire.codec import PACKAGE, file_descriptor_set
 
-__all__ = ["Recorder", "read_messages", "recording_is_complete", "recover"]
+__all__ = ["Recorder", "free_name", "read_messages", "recording_is_complete", "recover"]
 
 # what the mcap reader raises on a damaged or truncated file (also: a zstd or lz4 chunk that
 # does not decompress; a damaged record length, which it tries to allocate or cannot index)
@@ -35,6 +35,19 @@ _DAMAGED = (McapError, ValueError, EOFError, OSError, struct.error, KeyError, In
 _CAUSES = {errno.ENOSPC: "disk full", errno.EDQUOT: "disk quota exceeded",
            errno.EFBIG: "file size limit reached", errno.EIO: "I/O error",
            errno.EROFS: "read-only disk"}
+
+
+def free_name(*paths: str | Path) -> list[Path]:
+    """The paths if none exists yet, else the same names with the first free number added
+    to all of them alike (node.mcap, node.rrd -> node.1.mcap, node.1.rrd): a restarted
+    process never overwrites what an earlier run recorded."""
+    ps = [Path(p) for p in paths]
+    k = 0
+    while True:
+        cand = ps if k == 0 else [p.with_name(f"{p.stem}.{k}{p.suffix}") for p in ps]
+        if not any(c.is_file() for c in cand):  # (a device such as /dev/null is used as is)
+            return cand
+        k += 1
 
 
 class _File:

@@ -55,3 +55,17 @@ def test_truncated_recording_keeps_everything_flushed(tmp_path):
     assert len(got) >= 30
     rec.close()
     assert len(list(read_messages(path))) == 40
+
+
+def test_a_second_run_never_overwrites_the_first(tmp_path):
+    """A restarted process (systemd, a supervisor) given the same place to record: the
+    next free name, the same for every file of the run."""
+    from assess.io.recording import free_name
+
+    a, b = tmp_path / "node.mcap", tmp_path / "node.rrd"
+    assert free_name(a, b) == [a, b]
+    b.write_bytes(b"earlier run")
+    assert free_name(a, b) == [tmp_path / "node.1.mcap", tmp_path / "node.1.rrd"]
+    (tmp_path / "node.1.mcap").write_bytes(b"")
+    assert free_name(a, b)[0] == tmp_path / "node.2.mcap"
+    assert b.read_bytes() == b"earlier run"
