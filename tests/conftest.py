@@ -33,8 +33,29 @@ def _wait(pred, timeout):
     while time.monotonic() < t_end:
         if pred():
             return True
-        time.sleep(0.02)
-    return False
+        time.sleep(0.01)
+    return bool(pred())
+
+
+def simulated_bridge(name, crossings, seed, gauges=5, noise_ue=1.0, **traffic):
+    """A simulated 25 m bridge (the paper's beam) with ``gauges`` over the second third and
+    fleet trucks on a class A road: (beam, gauge layout, simulation)."""
+    from assess.model import beam_preset
+    from sensors.daq import MeasurementModel
+    from sensors.gauges import default_layout
+    from sensors.simulator import BridgeSimulation, TrafficSpec
+
+    b = beam_preset(25)
+    g = default_layout(b, gauges)
+    sim = BridgeSimulation(name, b, g, TrafficSpec("fleet", crossings, road="A", **traffic),
+                           MeasurementModel(noise_ue=noise_ue), seed=seed)
+    return b, g, sim
+
+
+@pytest.fixture(scope="session")
+def make_bridge():
+    """make_bridge(name, crossings, seed, ...) -> (beam, layout, simulation)."""
+    return simulated_bridge
 
 
 @pytest.fixture

@@ -6,18 +6,12 @@ import pytest
 from assess.errors import ConfigError
 from assess.estimation import EstimatorModel, find_events, identify_axles
 from assess.estimation.online import OnlineAssessor
-from assess.model import beam_preset
-from sensors.daq import MeasurementModel
-from sensors.gauges import default_layout
-from sensors.simulator import BridgeSimulation, TrafficSpec, record_arrays
+from sensors.simulator import record_arrays
 
 
 @pytest.fixture(scope="module")
-def record():
-    b = beam_preset(25)
-    g = default_layout(b, 7)
-    sim = BridgeSimulation("d", b, g, TrafficSpec("fleet", 6, road="A"),
-                           MeasurementModel(noise_ue=1.0), seed=41)
+def record(make_bridge):
+    b, g, sim = make_bridge("d", 6, seed=41, gauges=7)
     events = list(sim.events())
     return b, g, events, record_arrays(events)
 

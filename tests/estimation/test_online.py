@@ -6,18 +6,11 @@ import pytest
 
 from assess.estimation import EstimatorModel, characteristic_values
 from assess.estimation.online import OnlineAssessor
-from assess.model import beam_preset
-from sensors.daq import MeasurementModel
-from sensors.gauges import default_layout
-from sensors.simulator import BridgeSimulation, TrafficSpec
 
 
 @pytest.fixture(scope="module")
-def stream():
-    b = beam_preset(25)
-    g = default_layout(b, 5)
-    sim = BridgeSimulation("o", b, g, TrafficSpec("fleet", 3, road="A"),
-                           MeasurementModel(noise_ue=1.0), seed=31)
+def stream(make_bridge):
+    b, g, sim = make_bridge("o", 3, seed=31)
     events = list(sim.events())
     return b, g, events
 

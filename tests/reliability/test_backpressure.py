@@ -10,13 +10,9 @@ from assess.errors import ConfigError
 from assess.io.inbox import Inbox
 from assess.io.recording import read_messages
 from assess.io.zenoh_session import free_port, key, make_config, open_session
-from assess.model import beam_preset
 from assess.node import AssessmentNode, assessor_for
 from assess.wire import decode, encode
-from sensors.daq import MeasurementModel
-from sensors.gauges import default_layout
 from sensors.service import meta_message, stream_items
-from sensors.simulator import BridgeSimulation, TrafficSpec
 
 
 def test_inbox_bounds_and_counts():
@@ -41,11 +37,8 @@ def test_inbox_settings_are_checked(size, block):
 
 
 @pytest.fixture(scope="module")
-def bridge():
-    b = beam_preset(25)
-    g = default_layout(b, 5)
-    sim = BridgeSimulation("bp", b, g, TrafficSpec("fleet", 2, road="A"),
-                           MeasurementModel(noise_ue=1.0), seed=3)
+def bridge(make_bridge):
+    b, g, sim = make_bridge("bp", 2, seed=3)
     return b, g, list(stream_items(sim))
 
 

@@ -22,13 +22,9 @@ import zenoh
 
 from assess.io.recording import read_messages
 from assess.io.zenoh_session import free_port, key, make_config, open_session
-from assess.model import beam_preset
 from assess.node import AssessmentNode, NodeCounters, assessor_for, handle
 from assess.wire import decode, decode_strain, encode
-from sensors.daq import MeasurementModel
-from sensors.gauges import default_layout
 from sensors.service import meta_message, stream_items
-from sensors.simulator import BridgeSimulation, TrafficSpec
 
 BRIDGE = "l1"
 CUT_S = 3.5  # > the 2 s lease of make_config
@@ -179,15 +175,6 @@ class CuttableProxy:
         return not (self._acceptor.is_alive() or any(t.is_alive() for t in self._threads))
 
 
-def _wait(pred, timeout_s):
-    t_end = time.monotonic() + timeout_s
-    while time.monotonic() < t_end:
-        if pred():
-            return True
-        time.sleep(0.01)
-    return bool(pred())
-
-
 def _split(items):
     """The bridge's messages as (before the cut, put while cut, after): the first crossing
     with 0.5 s of strain after its last axle left, the frames of the gap that may be lost
@@ -226,11 +213,10 @@ def _describe(r):
                                                       (True, True)],
                          ids=["node-connects", "sensors-connect", "node-connects-stalled"])
 def test_the_link_lost_and_restored_the_node_reconnects_by_itself(tmp_path, node_connects,
-                                                                   stall, record_property):
-    b = beam_preset(25)
-    g = default_layout(b, 5)
-    sim = BridgeSimulation(BRIDGE, b, g, TrafficSpec("fleet", 2, road="A", min_gap_s=5.0),
-                           MeasurementModel(noise_ue=1.0), seed=8)
+                                                                   stall, record_property,
+                                                                   make_bridge, wait_until):
+    b, g, sim = make_bridge(BRIDGE, 2, seed=8, min_gap_s=5.0)
+    _wait = wait_until
     items = list(stream_items(sim))
     before, while_cut, after = _split(items)
     meta = meta_message(BRIDGE, b, g, "test")

@@ -5,21 +5,14 @@ is detected, counted and reported; no crossing is lost or counted twice."""
 import numpy as np
 import pytest
 
-from assess.model import beam_preset
 from assess.node import AssessmentNode, NodeCounters, assessor_for, handle
 from assess.wire import decode, decode_strain, encode, encode_strain
-from sensors.daq import MeasurementModel
-from sensors.gauges import default_layout
 from sensors.service import stream_items
-from sensors.simulator import BridgeSimulation, TrafficSpec
 
 
 @pytest.fixture(scope="module")
-def bridge():
-    b = beam_preset(25)
-    g = default_layout(b, 5)
-    sim = BridgeSimulation("sf", b, g, TrafficSpec("fleet", 3, road="A"),
-                           MeasurementModel(noise_ue=1.0), seed=12)
+def bridge(make_bridge):
+    b, g, sim = make_bridge("sf", 3, seed=12)
     items = [(it.stream, it.data) for it in stream_items(sim)]
     return b, g, items
 
