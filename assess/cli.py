@@ -722,7 +722,8 @@ def node(span, mass_per_length, youngs_modulus, inertia, damping, bridge_file, b
     n = AssessmentNode(cfg, bridge_name, assessor, names, out, rerun=not no_rerun,
                        spawn=spawn, serve=serve, bind=bind, grpc_port=grpc_port,
                        web_port=web_port, on_result=show,
-                       on_event=lambda text: click.echo(f"event: {text}"))
+                       on_event=lambda text: click.echo(f"event: {text}"),
+                       keep=1000)  # months on end: the latest 1000 in memory, all on file
     click.echo(f"node: bridge {bridge_name!r}, {len(xs)} gauges, {beam.span:g} m span, "
                f"recording to {out}/" + (f"; web viewer http://{bind}:{web_port}"
                                          if serve else ""))

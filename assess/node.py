@@ -27,6 +27,7 @@ import math
 import queue
 import threading
 import time
+from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -199,13 +200,17 @@ class AssessmentNode:
         The bounded inbox between Zenoh's callbacks and the worker (:mod:`assess.io.inbox`):
         messages held at most, and how long a full inbox holds the publisher back before
         it drops a message (counted in the status as ``queue_dropped``).
+    keep : int or None
+        How many of the latest results, truths and latencies to keep in memory (None: all,
+        for a finite stream such as a file; a long-running node keeps a bounded number).
     """
 
     def __init__(self, zenoh_config, bridge: str, assessor: OnlineAssessor, gauge_names,
                  out_dir, rerun: bool = True, spawn: bool = False, serve: bool = False,
                  bind: str = "127.0.0.1", grpc_port: int = 9876, web_port: int = 9090,
                  status_every_s: float = 1.0, on_result=None, on_event=None,
-                 name: str = "node", queue_size: int = 4096, queue_block_s: float = 1.0):
+                 name: str = "node", queue_size: int = 4096, queue_block_s: float = 1.0,
+                 keep: int | None = None):
         self.cfg, self.bridge, self.assessor = zenoh_config, bridge, assessor
         self.out_dir = Path(out_dir)
         self.out_dir.mkdir(parents=True, exist_ok=True)
@@ -226,14 +231,16 @@ class AssessmentNode:
         self.q = Inbox(queue_size, queue_block_s)
         self.stop_event = threading.Event()
         self.sensors_finished = threading.Event()
-        self.latencies: list[float] = []  # s, last exit event received -> assessment out
-        self.compute_s: list[float] = []
+        # the latest `keep` of each (all with None): a node that runs for months stays flat
+        self.latencies: deque[float] = deque(maxlen=keep)  # s, last exit in -> assessment out
+        self.compute_s: deque[float] = deque(maxlen=keep)
         self.lag_max_s = 0.0
         self.busy_s = 0.0
         self._exit_wall: dict[int, float] = {}
         self._dropped_reported = 0
-        self.truths: list = []
-        self.results: list[CrossingResult] = []
+        self.truths: deque = deque(maxlen=keep)
+        self.results: deque[CrossingResult] = deque(maxlen=keep)
+        self.crossings = 0  # assessed so far
 
     # -- network callbacks: never block ---------------------------------------------------
     def _callback(self, stream):
@@ -291,7 +298,7 @@ class AssessmentNode:
                         have_meta, next_ask = ask_meta(), now + 1.0
                     if seconds is not None and now - t_start >= seconds:
                         break
-                    if crossings is not None and len(self.results) >= crossings:
+                    if crossings is not None and self.crossings >= crossings:
                         break
                     if done_at is not None and now >= done_at and self.q.empty():
                         break
@@ -401,6 +408,8 @@ class AssessmentNode:
                 m = decode("AxleEvent", data)
                 if m.detector == "exit":
                     self._exit_wall[_ns(m.t_ns * 1e-9)] = recv_mono
+                    while len(self._exit_wall) > 256:  # exits of earlier axles, or failed ones
+                        del self._exit_wall[next(iter(self._exit_wall))]
             except WireError:
                 pass
         t0 = time.monotonic()
@@ -443,6 +452,7 @@ class AssessmentNode:
             if t_exit is not None:
                 self.latencies.append(time.monotonic() - t_exit)
             self.results.append(r)
+            self.crossings += 1
             if self.rr is not None:
                 self.rr.crossing(r, _ns)
             if self.on_result is not None:
@@ -467,7 +477,7 @@ class AssessmentNode:
                               f"dropped ({dropped} so far)", "ERROR")
             self._dropped_reported = dropped
         c = self.counters.as_status() | {
-            "crossings": len(self.results),
+            "crossings": self.crossings,
             "failed_crossings": self.assessor.counters["failed_crossings"],
             "missing_samples": self.assessor.counters["missing_samples"],
             **self.q.status(), "lag_max_us": int(self.lag_max_s * 1e6),
@@ -491,7 +501,7 @@ class AssessmentNode:
 
     def summary(self, wall_s: float) -> dict:
         lat = np.array(self.latencies)
-        return {"crossings": len(self.results), "wall_s": wall_s, "busy_s": self.busy_s,
+        return {"crossings": self.crossings, "wall_s": wall_s, "busy_s": self.busy_s,
                 "latency_median_s": float(np.median(lat)) if lat.size else math.nan,
                 "latency_max_s": float(lat.max()) if lat.size else math.nan,
                 "compute_median_s": float(np.median(self.compute_s)) if self.compute_s

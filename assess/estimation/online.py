@@ -18,6 +18,7 @@ strains themselves (:mod:`assess.estimation.detection`).
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -62,11 +63,15 @@ class OnlineAssessor:
         Entry passages further apart than this belong to different vehicles, s.
     buffer_s : float
         Longest strain record kept, s.
+    window : int
+        Characteristic values are over the last ``window`` crossings, and as many results
+        are kept (:attr:`results`): memory and time per crossing stay bounded however long
+        the stream runs.
     """
 
     def __init__(self, model: EstimatorModel, sample_rate: float, noise_sd: float,
                  detectors: bool = True, pre_s: float = 1.0, post_s: float = 0.02,
-                 max_gap_s: float = 1.0, buffer_s: float = 120.0):
+                 max_gap_s: float = 1.0, buffer_s: float = 120.0, window: int = 1000):
         if not (sample_rate > 0 and math.isfinite(sample_rate)):
             raise ConfigError(f"sample rate = {sample_rate!r} Hz: must be positive")
         if not noise_sd > 0:
@@ -78,7 +83,9 @@ class OnlineAssessor:
         self.counters = {"frames": 0, "samples": 0, "missing_samples": 0, "restarts": 0,
                          "late_frames": 0, "clock_resets": 0, "crossings": 0,
                          "failed_crossings": 0, "late_axles": 0}
-        self.results: list[CrossingResult] = []
+        if not (isinstance(window, int) and window >= 1):
+            raise ConfigError(f"window = {window!r} crossings: must be an integer >= 1")
+        self.results: deque[CrossingResult] = deque(maxlen=window)  # the latest ones
         self._reset_record()
         self._entries: list[float] = []
         self._exits: list[float] = []
@@ -317,7 +324,7 @@ class OnlineAssessor:
             return None
         k = self.counters["crossings"]
         self.counters["crossings"] += 1
-        prev = self.results
+        prev = list(self.results)[max(len(self.results) - self.results.maxlen + 1, 0):]
         ch = {}
         for name, vals in (("fdaf", [r.estimate.fdaf for r in prev] + [e.fdaf]),
                            ("safety", [r.estimate.safety_coefficient for r in prev]

@@ -136,3 +136,18 @@ def test_passages_of_the_last_run_after_the_restart_still_count(stream):
     assert a.counters["restarts"] == 1 and a.counters["late_axles"] == 0
     assert len(out) == len(ref) == 6
     assert sorted(r.estimate.fdaf for r in out) == sorted(r.estimate.fdaf for r in ref)
+
+
+def test_memory_is_bounded_however_long_the_stream(stream):
+    """A window of 2 crossings: only the latest two results are kept and the characteristic
+    values are those of the latest two (the bootstrap's work per crossing stays bounded)."""
+    b, g, events = stream
+    a = OnlineAssessor(EstimatorModel(b, g.positions, g.depth), g.sample_rate, 1e-6,
+                       window=2)
+    res = _feed(a, events)
+    assert len(res) == 3 and len(a.results) == 2
+    assert [r.crossing for r in a.results] == [1, 2]
+    assert res[2].characteristic["fdaf.mean"].value == pytest.approx(
+        (res[1].estimate.fdaf + res[2].estimate.fdaf) / 2, rel=1e-12)
+    with pytest.raises(ValueError, match="window"):
+        OnlineAssessor(EstimatorModel(b, g.positions, g.depth), g.sample_rate, 1e-6, window=0)
