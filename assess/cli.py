@@ -11,6 +11,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import json
+import signal
 import sys
 from importlib.metadata import entry_points
 from pathlib import Path
@@ -737,11 +738,23 @@ def node(span, mass_per_length, youngs_modulus, inertia, damping, bridge_file, b
                + (f", {n.rrd_path}" if n.rrd_path else ""))
 
 
+def _stop(signum, frame):
+    raise KeyboardInterrupt  # the same clean stop as Ctrl-C: files finished, status sent
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Run the CLI; exit 2 with one line on bad input."""
+    """Run the CLI; exit 2 with one line on bad input. SIGTERM (how systemd, supervisors
+    and containers stop a process) stops a running command as cleanly as Ctrl-C."""
     _discover(cli)
     try:
+        signal.signal(signal.SIGTERM, _stop)
+    except ValueError:  # not the main thread (embedded): leave the handler alone
+        pass
+    try:
         rv = cli.main(args=argv, prog_name="spanwise", standalone_mode=False)
+    except KeyboardInterrupt:
+        click.echo("spanwise: stopped", err=True)
+        return 130
     except click.exceptions.Exit as exc:
         return exc.exit_code
     except click.exceptions.Abort:

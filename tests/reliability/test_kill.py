@@ -58,3 +58,35 @@ def test_a_killed_writer_loses_at_most_a_second(tmp_path, cmd):
     assert recording_is_complete(tmp_path / "ok.mcap")
     assert sum(1 for t, _, _, _ in read_messages(tmp_path / "ok.mcap")
                if t.endswith("/strain")) == len(strain)
+
+
+@pytest.mark.parametrize("cmd", ["node", "record"])
+def test_sigterm_stops_cleanly(tmp_path, cmd):
+    """SIGTERM, as systemd, supervisors and containers stop a process: the writer finishes
+    its file (index and footer) and exits 0, within a few seconds."""
+    port = free_port()
+    s = _sensors(port, "t1")
+    out = tmp_path / "out"
+    args = ([EXE, "node", "--name", "t1", "--connect", f"tcp/127.0.0.1:{port}", "--out",
+             str(out), "--no-rerun"] if cmd == "node" else
+            [EXE, "record", "--name", "t1", "--connect", f"tcp/127.0.0.1:{port}", "--out",
+             str(out / "rec.mcap")])
+    w = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    f = out / ("node.mcap" if cmd == "node" else "rec.mcap")
+    try:
+        t_end = time.monotonic() + 60
+        while time.monotonic() < t_end and not (f.exists() and f.stat().st_size > 20_000):
+            time.sleep(0.1)
+        w.send_signal(signal.SIGTERM)
+        t0 = time.monotonic()
+        code = w.wait(timeout=20)
+        stop_s = time.monotonic() - t0
+    finally:
+        for p in (w, s):
+            if p.poll() is None:
+                p.kill()
+            p.wait()
+    assert code == 0, f"a clean stop, not a kill (exit {code})"
+    assert stop_s < 10.0
+    assert recording_is_complete(f), "the file was finished: indexed, with its footer"
+    assert sum(1 for t, _, _, _ in read_messages(f) if t.endswith("/strain")) > 10
