@@ -724,7 +724,7 @@ def node(span, mass_per_length, youngs_modulus, inertia, damping, bridge_file, b
                        spawn=spawn, serve=serve, bind=bind, grpc_port=grpc_port,
                        web_port=web_port, on_result=show,
                        on_event=lambda text: click.echo(f"event: {text}"),
-                       keep=1000)  # months on end: the latest 1000 in memory, all on file
+                       keep=100)  # months on end: the latest 100 (~10 MB) in memory, all on file
     click.echo(f"node: bridge {bridge_name!r}, {len(xs)} gauges, {beam.span:g} m span, "
                f"recording to {out}/" + (f"; web viewer http://{bind}:{web_port}"
                                          if serve else ""))

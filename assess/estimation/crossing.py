@@ -292,17 +292,18 @@ def estimate_crossing(model: EstimatorModel, t_s: np.ndarray, strain: np.ndarray
         h_end = moment_rows(model, np.array([x_end]), pos[n1])[0]
         safety_sd = max(safety_sd, k_s * sd((h_end - h1) / mid, zero))
     fit = np.einsum("tgd,td->tg", Hs, X)
+    # (copies, not views: an estimate must not keep the whole filter run alive)
     return CrossingEstimate(
-        daf=mid / ref, fdaf=best / ref, cop=float(xs[g]), static_loads=P_hat,
+        daf=mid / ref, fdaf=best / ref, cop=float(xs[g]), static_loads=P_hat.copy(),
         gross_weight=float(P_hat.sum()), gross_weight_sd=float(math.sqrt(max(cov.sum(), 0.0))),
         speed=speed, max_total=best, max_total_mid=mid, static_max_mid=ref,
         static_cop=float(xs[int(np.argmax(env))]), daf_sd=daf_sd, fdaf_sd=fdaf_sd,
         safety_sd=safety_sd,
         cop_interval=(cop_lo, cop_hi),
-        axle_offsets=offs, t_first_entry=t_first, time_of_max=float(tm[0] + t_best),
+        axle_offsets=np.array(offs), t_first_entry=t_first, time_of_max=float(tm[0] + t_best),
         force_sd=force_sd, residual_rms=float(np.sqrt(np.mean((ym - fit)[cnt > 0] ** 2))),
-        times=tm, fitted_strain=fit, sections=xd,
-        envelope=Md.max(axis=0), moment_at_max=Md[n1])
+        times=np.array(tm), fitted_strain=fit, sections=xd,
+        envelope=Md.max(axis=0), moment_at_max=Md[n1].copy())
 
 
 def _log_likelihood(zs, Hs, Rs, Xp, Pp) -> float:

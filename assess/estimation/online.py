@@ -64,9 +64,9 @@ class OnlineAssessor:
     buffer_s : float
         Longest strain record kept, s.
     window : int
-        Characteristic values are over the last ``window`` crossings, and as many results
-        are kept (:attr:`results`): memory and time per crossing stay bounded however long
-        the stream runs.
+        Characteristic values are over the last ``window`` crossings (:attr:`history`):
+        memory and time per crossing stay bounded however long the stream runs. The
+        assessor keeps no results; its caller does, as many as it needs.
     """
 
     def __init__(self, model: EstimatorModel, sample_rate: float, noise_sd: float,
@@ -85,7 +85,8 @@ class OnlineAssessor:
                          "failed_crossings": 0, "late_axles": 0}
         if not (isinstance(window, int) and window >= 1):
             raise ConfigError(f"window = {window!r} crossings: must be an integer >= 1")
-        self.results: deque[CrossingResult] = deque(maxlen=window)  # the latest ones
+        # (FDAF, FDAF/DAF) of the latest `window` crossings, for the characteristic values
+        self.history: deque[tuple[float, float]] = deque(maxlen=window)
         self._reset_record()
         self._entries: list[float] = []
         self._exits: list[float] = []
@@ -324,14 +325,11 @@ class OnlineAssessor:
             return None
         k = self.counters["crossings"]
         self.counters["crossings"] += 1
-        prev = list(self.results)[max(len(self.results) - self.results.maxlen + 1, 0):]
+        self.history.append((e.fdaf, e.safety_coefficient))
+        fdaf, safety = np.array(self.history).T
         ch = {}
-        for name, vals in (("fdaf", [r.estimate.fdaf for r in prev] + [e.fdaf]),
-                           ("safety", [r.estimate.safety_coefficient for r in prev]
-                            + [e.safety_coefficient])):
+        for name, vals in (("fdaf", fdaf), ("safety", safety)):
             for stat, c in characteristic_values(vals, resamples=500,
                                                  rng=np.random.default_rng(k)).items():
                 ch[f"{name}.{stat}"] = c
-        r = CrossingResult(k, how, np.asarray(entry_s), np.asarray(exit_s), e, ch)
-        self.results.append(r)
-        return r
+        return CrossingResult(k, how, np.asarray(entry_s), np.asarray(exit_s), e, ch)

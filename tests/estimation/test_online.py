@@ -139,14 +139,20 @@ def test_passages_of_the_last_run_after_the_restart_still_count(stream):
 
 
 def test_memory_is_bounded_however_long_the_stream(stream):
-    """A window of 2 crossings: only the latest two results are kept and the characteristic
-    values are those of the latest two (the bootstrap's work per crossing stays bounded)."""
+    """A window of 2 crossings: the assessor keeps the latest two (FDAF, FDAF/DAF) pairs
+    and no result, and the characteristic values are those of the latest two (the
+    bootstrap's work per crossing stays bounded)."""
     b, g, events = stream
     a = OnlineAssessor(EstimatorModel(b, g.positions, g.depth), g.sample_rate, 1e-6,
                        window=2)
     res = _feed(a, events)
-    assert len(res) == 3 and len(a.results) == 2
-    assert [r.crossing for r in a.results] == [1, 2]
+    assert len(res) == 3 and not hasattr(a, "results")
+    assert list(a.history) == [(r.estimate.fdaf, r.estimate.safety_coefficient)
+                               for r in res[1:]]
+    # an estimate holds its own arrays, not views that would keep the filter run alive
+    e = res[0].estimate
+    for v in (e.static_loads, e.axle_offsets, e.times, e.moment_at_max, e.fitted_strain):
+        assert v.base is None
     assert res[2].characteristic["fdaf.mean"].value == pytest.approx(
         (res[1].estimate.fdaf + res[2].estimate.fdaf) / 2, rel=1e-12)
     with pytest.raises(ValueError, match="window"):
