@@ -20,8 +20,9 @@ Measured, from the recorder's file and the processes themselves:
 - whether the run was sustained: nothing lost, inbox lag p99 under 1 s, and no node left
   behind (every crossing the sensors completed assessed).
 
-``--find-max`` runs 10, 20, 30, ... bridges (``--step``) for ``--minutes`` each until one is
-not sustained, and reports the largest that was. A JSON summary goes to ``--out``/soak.json.
+``--find-max`` runs 10, 20, 30, ... bridges (``--start``, ``--step``) for ``--minutes`` each
+until one is not sustained, and reports the largest that was. A JSON summary goes to
+``--out``/soak.json.
 """
 
 from __future__ import annotations
@@ -202,6 +203,9 @@ def _analyse(out, bridges, rss, seconds, wall, codes) -> dict:
     lost_rec = sum(p["published"] - p["recorded"] for p in per.values())
     mem = {}
     for k, series in rss.items():
+        series = [s for s in series if np.isfinite(s[1])]  # not after the process ended
+        if not series:
+            continue
         t = np.array([s[0] for s in series])
         v = np.array([s[1] for s in series])
         sel = t >= min(60.0, t.max() / 2)  # after the first minute (warm-up)
@@ -233,6 +237,8 @@ def _analyse(out, bridges, rss, seconds, wall, codes) -> dict:
                                "max": float(np.nanmax(node_growth)),
                                "per_minute_max": float(np.nanmax(node_rate))},
         "exit_codes": codes, "per_bridge": per,
+        "rss_series_mb": {k: [(round(t, 1), round(v, 1)) for t, v in series[::6]]
+                          for k, series in rss.items()},  # every 30 s
     }
     summary["sustained"] = bool(lost_node == 0 and lost_rec == 0
                                 and summary["inbox_lag_s"]["p99"] < 1.0
@@ -268,6 +274,8 @@ def main(argv=None) -> int:
     ap.add_argument("--find-max", action="store_true",
                     help="Step the number of bridges up until one is not sustained.")
     ap.add_argument("--step", type=int, default=10)
+    ap.add_argument("--start", type=int, default=None,
+                    help="With --find-max: the first number of bridges [default: --step].")
     ap.add_argument("--out", type=Path, default=None,
                     help="Folder for the files [default: a temporary one].")
     a = ap.parse_args(argv)
@@ -276,7 +284,7 @@ def main(argv=None) -> int:
     print(f"files in {out}")
     results = []
     if a.find_max:
-        n, best = a.step, 0
+        n, best = a.start or a.step, 0
         while True:
             s = soak(n, a.minutes, out / f"n{n}", a.gauges)
             _print(s)
