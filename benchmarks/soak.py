@@ -16,7 +16,8 @@ Measured, from the recorder's file and the processes themselves:
   growth from the end of the first minute to the end (MB, and MB per minute);
 - lag: each node's inbox lag (its status's lag_max_us, the longest a message waited in any
   1 s) and the assessment delay (recorder's receive time of the Assessment minus that of the
-  crossing's last exit event), p50 / p99 / max over every bridge;
+  crossing's last exit event), p50 / p99 / max over every bridge, after the first minute
+  (processes still importing, first crossings cold);
 - whether the run was sustained: nothing lost, inbox lag p99 under 1 s, and no node left
   behind (every crossing the sensors completed assessed).
 
@@ -132,6 +133,7 @@ def soak(n: int, minutes: float, out: Path, gauges: int = 16) -> dict:
                                    str(int(seconds / 2) + 10), "--seconds", str(seconds),
                                    "--seed", str(100 + i), "--wait-subscriber", "60"])
         t_sensors = time.monotonic()
+        steady_ns = time.time_ns() + int(min(60.0, seconds / 2) * 1e9)  # after the warm-up
         watched = [k for k in procs if not k.startswith("sensors")]
         while any(procs[f"sensors-{b}"].poll() is None for b in bridges):
             t = time.monotonic() - t_sensors
@@ -156,11 +158,13 @@ def soak(n: int, minutes: float, out: Path, gauges: int = 16) -> dict:
         for log in logs:
             log.close()
     wall = time.monotonic() - t_begin
-    return _analyse(out, bridges, rss, seconds, wall,
+    return _analyse(out, bridges, rss, seconds, wall, steady_ns,
                     {k: p.returncode for k, p in procs.items()})
 
 
-def _analyse(out, bridges, rss, seconds, wall, codes) -> dict:
+def _analyse(out, bridges, rss, seconds, wall, steady_ns, codes) -> dict:
+    """The figures; lag, delay and memory from the end of the warm-up (the first minute,
+    while the processes still import and the first crossings run cold) to the end."""
     published, sensor_done, node_last, node_lag = {}, {}, {}, []
     recorded = dict.fromkeys(bridges, 0)
     exits: dict[tuple[str, int], int] = {}
@@ -179,7 +183,7 @@ def _analyse(out, bridges, rss, seconds, wall, codes) -> dict:
         elif stream == "assessment":
             m = decode("Assessment", data)
             t_exit = exits.get((b, m.t_last_exit_ns))
-            if t_exit is not None:
+            if t_exit is not None and t_exit >= steady_ns:
                 delays.append((t_ns - t_exit) / 1e9)
         elif stream.startswith("status"):
             m = decode("Status", data)
@@ -189,7 +193,7 @@ def _analyse(out, bridges, rss, seconds, wall, codes) -> dict:
                 sensor_done[b] = m.state == "finished"
             elif m.process == "node":
                 node_last[b] = c
-                if m.state == "running":
+                if m.state == "running" and t_ns >= steady_ns:
                     node_lag.append(c["lag_max_us"] / 1e6)
     per = {}
     for b in bridges:
@@ -293,7 +297,8 @@ def main(argv=None) -> int:
                 break
             best = n
             n += a.step
-        print(f"largest number of bridges sustained in real time: {best}")
+        print("largest number of bridges sustained in real time: "
+              + (str(best) if best else f"fewer than {a.start or a.step}"))
     else:
         s = soak(a.bridges, a.minutes, out, a.gauges)
         _print(s)
