@@ -40,6 +40,19 @@ ROAD_CHOICES = ["smooth", *ISO_CLASSES]
 
 
 # -- shared option blocks -------------------------------------------------------------------
+ROTATE = click.option("--rotate-hours", type=float, default=None,
+                      help="Start a new MCAP file every this many hours (name.1.mcap, "
+                           "name.2.mcap, ...; each one complete) [default: one file].")
+
+
+def _rotate_s(hours):
+    if hours is None:
+        return None
+    if not hours > 0:
+        raise ConfigError(f"rotate hours = {hours:g} h: must be > 0")
+    return hours * 3600.0
+
+
 def bridge_options(f):
     opts = [
         click.option("--span", type=float, default=None,
@@ -666,6 +679,7 @@ def _discover(group: click.Group) -> None:
               help="Do not stop when the sensors report that they have finished.")
 @click.option("--meta-timeout", type=float, default=10.0, show_default=True,
               help="Wait this long for the sensors' meta, s.")
+@ROTATE
 @click.option("--no-rerun", is_flag=True, help="No Rerun recording.")
 @click.option("--spawn", is_flag=True, help="Also show the run in a local Rerun viewer.")
 @click.option("--serve", is_flag=True, help="Also serve a Rerun web viewer.")
@@ -677,8 +691,8 @@ def _discover(group: click.Group) -> None:
               help="Port of the viewer's gRPC server (--spawn, --serve).")
 def node(span, mass_per_length, youngs_modulus, inertia, damping, bridge_file, bridge_name,
          connect, zenoh_config, gauges, depth, rate, noise, no_detectors, out_dir, seconds,
-         n_crossings, keep_running, meta_timeout, no_rerun, spawn, serve, bind, web_port,
-         grpc_port):
+         n_crossings, keep_running, meta_timeout, rotate_hours, no_rerun, spawn, serve, bind,
+         web_port, grpc_port):
     """Assess every crossing of one bridge live: full-length moment, COP, FDAF, coefficient.
 
     Subscribes to the bridge's strain and axle streams, publishes each crossing's assessment
@@ -724,7 +738,8 @@ def node(span, mass_per_length, youngs_modulus, inertia, damping, bridge_file, b
                        spawn=spawn, serve=serve, bind=bind, grpc_port=grpc_port,
                        web_port=web_port, on_result=show,
                        on_event=lambda text: click.echo(f"event: {text}"),
-                       keep=100)  # months on end: the latest 100 (~10 MB) in memory, all on file
+                       keep=100,  # months on end: the latest 100 (~10 MB) in memory
+                       rotate_s=_rotate_s(rotate_hours))
     click.echo(f"node: bridge {bridge_name!r}, {len(xs)} gauges, {beam.span:g} m span, "
                f"recording to {out}/" + (f"; web viewer http://{bind}:{web_port}"
                                          if serve else ""))

@@ -203,6 +203,8 @@ class AssessmentNode:
     keep : int or None
         How many of the latest results, truths and latencies to keep in memory (None: all,
         for a finite stream such as a file; a long-running node keeps a bounded number).
+    rotate_s : float or None
+        Start a new MCAP file (node.1.mcap, ...) every ``rotate_s`` s of a live run.
     """
 
     def __init__(self, zenoh_config, bridge: str, assessor: OnlineAssessor, gauge_names,
@@ -210,7 +212,7 @@ class AssessmentNode:
                  bind: str = "127.0.0.1", grpc_port: int = 9876, web_port: int = 9090,
                  status_every_s: float = 1.0, on_result=None, on_event=None,
                  name: str = "node", queue_size: int = 4096, queue_block_s: float = 1.0,
-                 keep: int | None = None):
+                 keep: int | None = None, rotate_s: float | None = None):
         self.cfg, self.bridge, self.assessor = zenoh_config, bridge, assessor
         self.out_dir = Path(out_dir)
         self.out_dir.mkdir(parents=True, exist_ok=True)
@@ -225,6 +227,7 @@ class AssessmentNode:
                                web_port=web_port)
         self.status_every_s = status_every_s
         self.on_result, self.on_event = on_result, on_event
+        self.rotate_s = rotate_s
         self.counters = NodeCounters()
         from assess.io.inbox import Inbox
 
@@ -267,8 +270,8 @@ class AssessmentNode:
 
         rr = self._open_view()
         t_start = time.monotonic()
-        with Recorder(self.mcap_path, metadata={"bridge": self.bridge, "process": "node"}) \
-                as rec, open_session(self.cfg) as s:
+        with Recorder(self.mcap_path, metadata={"bridge": self.bridge, "process": "node"},
+                      rotate_s=self.rotate_s) as rec, open_session(self.cfg) as s:
             subs = [s.declare_subscriber(key(self.bridge, st), self._callback(st))
                     for st in STREAMS]
             alive = s.liveliness().declare_subscriber(key(self.bridge, "alive/sensors"),

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import click
 
-from assess.cli import _beam, bridge_options
+from assess.cli import ROTATE, _beam, _rotate_s, bridge_options
 from assess.errors import ConfigError
 from assess.io.zenoh_session import DEFAULT_PORT
 
@@ -153,7 +153,8 @@ def assess_cmd(file, mapping, span, mass_per_length, youngs_modulus, inertia, da
 @click.option("--zenoh-config", type=click.Path(dir_okay=False), default=None,
               help="Zenoh JSON5 configuration.")
 @click.option("--seconds", type=float, default=None, help="Stop after this many s.")
-def record_cmd(bridge_name, out_file, connect, zenoh_config, seconds):
+@ROTATE
+def record_cmd(bridge_name, out_file, connect, zenoh_config, seconds, rotate_hours):
     """Record every stream of a bridge from Zenoh to MCAP (flushed every second)."""
     from assess.errors import RecordingError
     from assess.io.recording import free_name
@@ -161,10 +162,11 @@ def record_cmd(bridge_name, out_file, connect, zenoh_config, seconds):
     from replay.player import record_bridge
 
     cfg = make_config(connect=[connect] if not zenoh_config else (), config_file=zenoh_config)
+    rotate_s = _rotate_s(rotate_hours)
     out_file = free_name(out_file)[0]
     click.echo(f"recording to {out_file}")
     try:
-        c = record_bridge(cfg, bridge_name, out_file, seconds)
+        c = record_bridge(cfg, bridge_name, out_file, seconds, rotate_s=rotate_s)
     except KeyboardInterrupt:
         c = {}
     except RecordingError as exc:  # disk full, file too large, I/O error: one line, exit 2

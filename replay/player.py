@@ -73,14 +73,15 @@ def play(rec: Recording, cfg, speed: float | None, t_from=None, t_to=None, loops
 def record_bridge(cfg, bridge: str, out, seconds: float | None = None,
                   stop: threading.Event | None = None, ready: threading.Event | None = None,
                   flush_s: float = 1.0, queue_size: int = 8192, queue_block_s: float = 1.0,
-                  status_every_s: float = 1.0) -> dict:
+                  status_every_s: float = 1.0, rotate_s: float | None = None) -> dict:
     """Record every stream of ``bridge`` (spanwise/<bridge>/**; "*" for every bridge,
     spanwise/**) until ``seconds`` pass or ``stop`` is set; returns message counts per
     stream (and ``queue_dropped``, the messages the full inbox had to drop).
 
     The recorder publishes its own Status (process "record": messages written, inbox depth
     and drops) every ``status_every_s`` on spanwise/<bridge>/status/record, or on
-    spanwise/recorder/status/record when recording every bridge; it is recorded too."""
+    spanwise/recorder/status/record when recording every bridge; it is recorded too. With
+    ``rotate_s`` a new file starts every ``rotate_s`` s (out, out.1, out.2, ...)."""
     import zenoh
 
     from assess.io.inbox import Inbox
@@ -114,8 +115,8 @@ def record_bridge(cfg, bridge: str, out, seconds: float | None = None,
         counts[stream] = counts.get(stream, 0) + 1
         return stream
 
-    with Recorder(out, flush_s=flush_s, metadata={"bridge": bridge, "process": "record"}) \
-            as rec, open_session(cfg) as s:
+    with Recorder(out, flush_s=flush_s, metadata={"bridge": bridge, "process": "record"},
+                  rotate_s=rotate_s) as rec, open_session(cfg) as s:
         sub = s.declare_subscriber(expr, lambda smp: inbox.put(
             "any", (str(smp.key_expr), smp.payload.to_bytes(), time.time_ns())))
         pub = s.declare_publisher(status_key, encoding=zenoh.Encoding.APPLICATION_PROTOBUF)

@@ -110,31 +110,52 @@ class Recorder:
         readable after a crash or a failed write.
     error : RecordingError or None
         The failure, once one happened.
+    path, paths : Path, list of Path
+        The file being written; every file written (with ``rotate_s``, a new one starts at
+        the first flush after each ``rotate_s`` s: name, name.1, name.2, ...).
     """
 
-    def __init__(self, path: str | Path, flush_s: float = 1.0, metadata: dict | None = None):
-        self.path = Path(path)
+    def __init__(self, path: str | Path, flush_s: float = 1.0, metadata: dict | None = None,
+                 rotate_s: float | None = None):
+        if rotate_s is not None and not rotate_s > 0:
+            raise ConfigError(f"rotate = {rotate_s!r} s: must be > 0")
+        self.flush_s, self.rotate_s = flush_s, rotate_s
+        self._metadata = metadata
+        self._fds = file_descriptor_set()
+        self._seq: dict[str, int] = {}  # per topic, continued across rotated files
+        self.messages = 0
+        self.messages_on_disk = 0
+        self.error: RecordingError | None = None
+        self.paths: list[Path] = []  # every file written, in order
+        self._start(Path(path))
+
+    def _start(self, path: Path) -> None:
+        """Open ``path`` and write the file's header (and its metadata)."""
+        self.path = path
         self.path.parent.mkdir(parents=True, exist_ok=True)
         try:
             self._fh = _File(self.path)
         except OSError as exc:
             raise ConfigError(f"recording {self.path}: cannot write ({exc.strerror})") from None
+        self.paths.append(self.path)
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
-        self._seq: dict[str, int] = {}
-        self._fds = file_descriptor_set()
-        self.flush_s = flush_s
-        self._last_flush = time.monotonic()
-        self.messages = 0
-        self.messages_on_disk = 0
-        self.error: RecordingError | None = None
+        self._last_flush = self._started = time.monotonic()
         try:
             self._w = Writer(self._fh, compression=CompressionType.ZSTD, chunk_size=1 << 20)
             self._w.start(profile="", library="spanwise")
-            if metadata:
-                self._w.add_metadata("spanwise", {k: str(v) for k, v in metadata.items()})
+            if self._metadata:
+                self._w.add_metadata("spanwise", {k: str(v)
+                                                  for k, v in self._metadata.items()})
         except OSError as exc:
             self._fail(exc)
+
+    def _rotate_if_due(self) -> None:
+        """Finish this file and go on in the next (node.mcap, node.1.mcap, ...) once it has
+        been written for ``rotate_s``: files of bounded size, each complete."""
+        if self.rotate_s is not None and time.monotonic() - self._started >= self.rotate_s:
+            self.close()
+            self._start(free_name(self.paths[0])[0])
 
     # -- failure ---------------------------------------------------------------------------
     def _fail(self, exc: OSError):
@@ -172,7 +193,7 @@ class Recorder:
                     f"{PACKAGE}.{message}", "protobuf", self._fds)
             self._channels[topic] = self._w.register_channel(topic, "protobuf",
                                                              self._schemas[message])
-            self._seq[topic] = 0
+            self._seq.setdefault(topic, 0)
         return self._channels[topic]
 
     def _chunked(self, chunks: int) -> int:
@@ -192,7 +213,7 @@ class Recorder:
                 if topic not in self._channels:
                     self._channels[topic] = self._w.register_channel(
                         topic, "application/octet-stream", 0)
-                    self._seq[topic] = 0
+                    self._seq.setdefault(topic, 0)
                 ch = self._channels[topic]
             else:
                 ch = self._channel(topic, message)  # may end a chunk without this message
@@ -235,6 +256,7 @@ class Recorder:
             self._fail(exc)
         self.messages_on_disk = self.messages
         self._last_flush = time.monotonic()
+        self._rotate_if_due()
 
     def close(self) -> None:
         """Finish the file (its index and footer). After a failure: only release it."""

@@ -69,3 +69,25 @@ def test_a_second_run_never_overwrites_the_first(tmp_path):
     (tmp_path / "node.1.mcap").write_bytes(b"")
     assert free_name(a, b)[0] == tmp_path / "node.2.mcap"
     assert b.read_bytes() == b"earlier run"
+
+
+def test_a_rotating_recorder_writes_complete_files_and_loses_nothing(tmp_path):
+    """rotate_s = 0.2 s over about a second of writing: several files, each complete (index
+    and footer), named rec.mcap, rec.1.mcap, ...; together every message once, in order."""
+    import time
+
+    from assess.io.recording import Recorder, read_messages, recording_is_complete
+    from assess.wire import encode
+
+    with Recorder(tmp_path / "rec.mcap", flush_s=0.05, rotate_s=0.2) as rec:
+        for i in range(100):
+            rec.write("spanwise/r/axles", "AxleEvent",
+                      encode("AxleEvent", bridge="r", seq=i + 1, t_ns=i, detector="entry"), i)
+            time.sleep(0.01)
+    assert len(rec.paths) >= 3
+    assert rec.paths[:2] == [tmp_path / "rec.mcap", tmp_path / "rec.1.mcap"]
+    got = []
+    for p in rec.paths:
+        assert recording_is_complete(p)
+        got += [t for _, _, t, _ in read_messages(p)]
+    assert got == list(range(100))
