@@ -241,6 +241,7 @@ class AssessmentNode:
         self.busy_s = 0.0
         self._exit_wall: dict[int, float] = {}
         self._dropped_reported = 0
+        self._last_published = 0  # the sensors' last frame number, when they have finished
         self.truths: deque = deque(maxlen=keep)
         self.results: deque[CrossingResult] = deque(maxlen=keep)
         self.crossings = 0  # assessed so far
@@ -303,7 +304,9 @@ class AssessmentNode:
                         break
                     if crossings is not None and self.crossings >= crossings:
                         break
-                    if done_at is not None and now >= done_at and self.q.empty():
+                    if done_at is not None and now >= done_at and self.q.empty() and (
+                            self.counters.last_seq >= self._last_published
+                            or now >= done_at + 5.0):  # the last frames may come after it
                         break
                     if now - last_status >= self.status_every_s:
                         self._status(pub_s, rec, "running")
@@ -398,6 +401,10 @@ class AssessmentNode:
                 if m.process == "node":
                     return  # our own status, heard back
                 if m.process == "sensors" and m.state == "finished":
+                    # its strain count is the last frame's number: wait for that frame too
+                    # (streams are not ordered with each other through a busy router)
+                    sent = dict(zip(m.counter_names, m.counter_values, strict=False))
+                    self._last_published = int(sent.get("strain", 0))
                     self.sensors_finished.set()
             except WireError as exc:
                 self.counters.frames.reject(exc)
