@@ -22,21 +22,29 @@ def _sensors(port, name):
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
+def _writer(cmd, port, name, out):
+    """A node or a recorder of bridge ``name`` running, and the file it writes."""
+    args = ([EXE, "node", "--name", name, "--connect", f"tcp/127.0.0.1:{port}", "--out",
+             str(out), "--no-rerun"] if cmd == "node" else
+            [EXE, "record", "--name", name, "--connect", f"tcp/127.0.0.1:{port}", "--out",
+             str(out / "rec.mcap")])
+    w = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return w, out / ("node.mcap" if cmd == "node" else "rec.mcap")
+
+
+def _wait_for(f, size):
+    t_end = time.monotonic() + 60
+    while time.monotonic() < t_end and not (f.exists() and f.stat().st_size > size):
+        time.sleep(0.1)
+
+
 @pytest.mark.parametrize("cmd", ["node", "record"])
 def test_a_killed_writer_loses_at_most_a_second(tmp_path, cmd):
     port = free_port()
     s = _sensors(port, "k1")
-    out = tmp_path / "out"
-    args = ([EXE, "node", "--name", "k1", "--connect", f"tcp/127.0.0.1:{port}", "--out",
-             str(out), "--no-rerun"] if cmd == "node" else
-            [EXE, "record", "--name", "k1", "--connect", f"tcp/127.0.0.1:{port}", "--out",
-             str(out / "rec.mcap")])
-    w = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    f = out / ("node.mcap" if cmd == "node" else "rec.mcap")
+    w, f = _writer(cmd, port, "k1", tmp_path / "out")
     try:
-        t_end = time.monotonic() + 60
-        while time.monotonic() < t_end and not (f.exists() and f.stat().st_size > 50_000):
-            time.sleep(0.1)
+        _wait_for(f, 50_000)
         time.sleep(2.5)  # mid-stream
         t_kill = time.time_ns()
         w.send_signal(signal.SIGKILL)
@@ -66,17 +74,9 @@ def test_sigterm_stops_cleanly(tmp_path, cmd):
     its file (index and footer) and exits 0, within a few seconds."""
     port = free_port()
     s = _sensors(port, "t1")
-    out = tmp_path / "out"
-    args = ([EXE, "node", "--name", "t1", "--connect", f"tcp/127.0.0.1:{port}", "--out",
-             str(out), "--no-rerun"] if cmd == "node" else
-            [EXE, "record", "--name", "t1", "--connect", f"tcp/127.0.0.1:{port}", "--out",
-             str(out / "rec.mcap")])
-    w = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    f = out / ("node.mcap" if cmd == "node" else "rec.mcap")
+    w, f = _writer(cmd, port, "t1", tmp_path / "out")
     try:
-        t_end = time.monotonic() + 60
-        while time.monotonic() < t_end and not (f.exists() and f.stat().st_size > 20_000):
-            time.sleep(0.1)
+        _wait_for(f, 20_000)
         w.send_signal(signal.SIGTERM)
         t0 = time.monotonic()
         code = w.wait(timeout=20)
