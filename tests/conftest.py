@@ -62,3 +62,24 @@ def make_bridge():
 def wait_until():
     """wait_until(pred, timeout_s) -> whether pred() became true in time."""
     return _wait
+
+
+def sensor_side(session, bridge, meta):
+    """The test as a bridge's sensors on ``session``: the meta queryable and a BLOCK publisher
+    per stream (strain, axles, truth, status). Returns (queryable, publishers by stream)."""
+    import zenoh
+
+    from assess.io.zenoh_session import key
+
+    qbl = session.declare_queryable(key(bridge, "meta"),
+                                    lambda q: q.reply(key(bridge, "meta"), meta))
+    pubs = {k: session.declare_publisher(key(bridge, k),
+                                         congestion_control=zenoh.CongestionControl.BLOCK)
+            for k in ("strain", "axles", "truth", "status")}
+    return qbl, pubs
+
+
+@pytest.fixture(scope="session")
+def as_sensors():
+    """as_sensors(session, bridge, meta) -> (queryable, publishers): see sensor_side."""
+    return sensor_side

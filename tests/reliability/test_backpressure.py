@@ -4,12 +4,11 @@ drop counts every drop in the status; memory never grows past its bound."""
 import threading
 
 import pytest
-import zenoh
 
 from assess.errors import ConfigError
 from assess.io.inbox import Inbox
 from assess.io.recording import read_messages
-from assess.io.zenoh_session import free_port, key, make_config, open_session
+from assess.io.zenoh_session import free_port, make_config, open_session
 from assess.node import AssessmentNode, assessor_for
 from assess.wire import decode, encode
 from sensors.service import meta_message, stream_items
@@ -42,7 +41,7 @@ def bridge(make_bridge):
     return b, g, list(stream_items(sim))
 
 
-def _flood(bridge, tmp_path, wait_until, **inbox):
+def _flood(bridge, tmp_path, wait_until, as_sensors, **inbox):
     """Every message as fast as Zenoh takes it (BLOCK), into a node with the given inbox."""
     b, g, items = bridge
     port = free_port()
@@ -51,10 +50,7 @@ def _flood(bridge, tmp_path, wait_until, **inbox):
                           assessor_for(b, g.positions, g.depth, g.sample_rate, 1.0),
                           list(g.names), tmp_path, rerun=False, **inbox)
     with open_session(make_config(listen=[f"tcp/127.0.0.1:{port}"])) as s:
-        qbl = s.declare_queryable(key("bp", "meta"), lambda q: q.reply(key("bp", "meta"), meta))
-        pubs = {k: s.declare_publisher(key("bp", k),
-                                       congestion_control=zenoh.CongestionControl.BLOCK)
-                for k in ("strain", "axles", "truth", "status")}
+        qbl, pubs = as_sensors(s, "bp", meta)
         ready = threading.Event()
         th = threading.Thread(target=lambda: node.run(seconds=120, ready=ready))
         th.start()
@@ -80,20 +76,21 @@ def _flood(bridge, tmp_path, wait_until, **inbox):
     return node, sent, last
 
 
-def test_a_full_inbox_holds_a_block_publisher_back(bridge, tmp_path, wait_until):
+def test_a_full_inbox_holds_a_block_publisher_back(bridge, tmp_path, wait_until, as_sensors):
     """Sixteen messages of room while the worker spends ~0.1 s per crossing and the
     publisher runs flat out: the callback waits, the BLOCK publisher waits, no frame is
     dropped and both crossings are assessed."""
-    node, sent, last = _flood(bridge, tmp_path, wait_until, queue_size=16)
+    node, sent, last = _flood(bridge, tmp_path, wait_until, as_sensors, queue_size=16)
     assert node.counters.frames["ok"] == sent and last["queue_dropped"] == 0
     assert len(node.results) == 2
     assert last["queue_capacity"] == 16
 
 
-def test_an_inbox_that_must_drop_counts_every_drop(bridge, tmp_path, wait_until):
+def test_an_inbox_that_must_drop_counts_every_drop(bridge, tmp_path, wait_until, as_sensors):
     """No room to wait (block 0 s, 4 messages): frames are dropped, and every frame sent is
     either assessed or counted as dropped in the status: none unaccounted for."""
-    node, sent, last = _flood(bridge, tmp_path, wait_until, queue_size=4, queue_block_s=0.0)
+    node, sent, last = _flood(bridge, tmp_path, wait_until, as_sensors, queue_size=4,
+                              queue_block_s=0.0)
     dropped = node.q.dropped["strain"]
     assert dropped > 0, "the flood overran 4 messages of room"
     assert node.counters.frames["ok"] + dropped == sent

@@ -11,7 +11,6 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 import pytest
-import zenoh
 from rerun.chunk import RrdReader
 
 from assess.io.recording import read_messages
@@ -126,7 +125,8 @@ def test_node_live_equals_offline_and_the_view_reads_back(tmp_path, wait_until):
     assert len(filt) > 100
 
 
-def test_bad_frames_a_silent_gauge_and_a_restart_are_survived(tmp_path, wait_until):
+def test_bad_frames_a_silent_gauge_and_a_restart_are_survived(tmp_path, wait_until,
+                                                              as_sensors):
     """The test is the sensor: garbage and wrong-shape frames, one gauge silent for the
     whole run, then the sensor restarting (sequence and clock from the start). The node
     keeps assessing, counts each fault and logs them to the view."""
@@ -142,10 +142,7 @@ def test_bad_frames_a_silent_gauge_and_a_restart_are_survived(tmp_path, wait_unt
     node = AssessmentNode(make_config(connect=[f"tcp/127.0.0.1:{port}"]), "f1", a,
                           list(g.names), tmp_path)
     with open_session(cfg_pub) as s:
-        qbl = s.declare_queryable(key("f1", "meta"), lambda q: q.reply(key("f1", "meta"), meta))
-        pubs = {k: s.declare_publisher(key("f1", k),
-                                       congestion_control=zenoh.CongestionControl.BLOCK)
-                for k in ("strain", "axles", "truth", "status")}
+        qbl, pubs = as_sensors(s, "f1", meta)
         ready = threading.Event()
         th = threading.Thread(target=lambda: node.run(seconds=120, ready=ready))
         th.start()
