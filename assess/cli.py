@@ -45,6 +45,31 @@ ROTATE = click.option("--rotate-hours", type=float, default=None,
                            "name.2.mcap, ...; each one complete) [default: one file].")
 
 
+def zenoh_options(role: str, help: str):
+    """``--listen`` or ``--connect`` (``role``; an endpoint on 127.0.0.1 by default) and
+    ``--zenoh-config``, handed to the command as one Zenoh configuration, ``zenoh_cfg``
+    (:func:`assess.io.zenoh_session.make_config`: scouting off in every case)."""
+    import functools
+
+    def deco(f):
+        @functools.wraps(f)
+        def run(*args, **kw):
+            from assess.io.zenoh_session import make_config
+
+            endpoint, config_file = kw.pop(role), kw.pop("zenoh_config")
+            kw["zenoh_cfg"] = make_config(**{role: [endpoint] if not config_file else ()},
+                                          config_file=config_file)
+            return f(*args, **kw)
+
+        run = click.option("--zenoh-config", type=click.Path(dir_okay=False), default=None,
+                           help="Zenoh JSON5 configuration (routers elsewhere, TLS, access "
+                                "control).")(run)
+        return click.option(f"--{role}", default="tcp/127.0.0.1:7447",  # DEFAULT_PORT
+                            show_default=True,
+                            help=help)(run)
+    return deco
+
+
 def _rotate_s(hours):
     if hours is None:
         return None
@@ -656,10 +681,7 @@ def _discover(group: click.Group) -> None:
 @bridge_options
 @click.option("--name", "bridge_name", default="bridge1", show_default=True,
               help="Bridge name: the node subscribes to spanwise/<name>/...")
-@click.option("--connect", default="tcp/127.0.0.1:7447", show_default=True,
-              help="Zenoh endpoint of the sensors (loopback by default).")
-@click.option("--zenoh-config", type=click.Path(dir_okay=False), default=None,
-              help="Zenoh JSON5 configuration (routers elsewhere, TLS, access control).")
+@zenoh_options("connect", "Zenoh endpoint of the sensors (loopback by default).")
 @click.option("--gauges", default=None,
               help="Gauge sections, m, as a comma list [default: the sensors' meta].")
 @click.option("--depth", type=float, default=None,
@@ -690,7 +712,7 @@ def _discover(group: click.Group) -> None:
 @click.option("--grpc-port", type=int, default=9876, show_default=True,
               help="Port of the viewer's gRPC server (--spawn, --serve).")
 def node(span, mass_per_length, youngs_modulus, inertia, damping, bridge_file, bridge_name,
-         connect, zenoh_config, gauges, depth, rate, noise, no_detectors, out_dir, seconds,
+         zenoh_cfg, gauges, depth, rate, noise, no_detectors, out_dir, seconds,
          n_crossings, keep_running, meta_timeout, rotate_hours, no_rerun, spawn, serve, bind,
          web_port, grpc_port):
     """Assess every crossing of one bridge live: full-length moment, COP, FDAF, coefficient.
@@ -701,11 +723,10 @@ def node(span, mass_per_length, youngs_modulus, inertia, damping, bridge_file, b
     """
     import time as _time
 
-    from assess.io.zenoh_session import make_config
     from assess.node import AssessmentNode, assessor_for, query_meta
 
     beam = _beam(span, mass_per_length, youngs_modulus, inertia, damping, bridge_file)
-    cfg = make_config(connect=[connect] if not zenoh_config else (), config_file=zenoh_config)
+    cfg = zenoh_cfg
     meta = None
     if gauges is None or depth is None or rate is None:
         meta = query_meta(cfg, bridge_name, meta_timeout)

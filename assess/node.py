@@ -398,8 +398,6 @@ class AssessmentNode:
         if stream == "status":
             try:
                 m = decode("Status", data)
-                if m.process == "node":
-                    return  # our own status, heard back
                 if m.process == "sensors" and m.state == "finished":
                     # its strain count is the last frame's number: wait for that frame too
                     # (streams are not ordered with each other through a busy router)

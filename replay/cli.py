@@ -8,9 +8,8 @@ from pathlib import Path
 
 import click
 
-from assess.cli import ROTATE, _beam, _rotate_s, bridge_options
+from assess.cli import ROTATE, _beam, _rotate_s, bridge_options, zenoh_options
 from assess.errors import ConfigError
-from assess.io.zenoh_session import DEFAULT_PORT
 
 __all__ = ["assess_cmd", "record_cmd", "replay"]
 
@@ -61,23 +60,17 @@ def info_cmd(file, mapping, as_json):
               help="Stop this many s into the recording.")
 @click.option("--loop", "loops", type=int, default=1, show_default=True,
               help="Play it this many times.")
-@click.option("--listen", default=f"tcp/127.0.0.1:{DEFAULT_PORT}", show_default=True,
-              help="Zenoh endpoint to listen on (loopback by default).")
-@click.option("--zenoh-config", type=click.Path(dir_okay=False), default=None,
-              help="Zenoh JSON5 configuration.")
+@zenoh_options("listen", "Zenoh endpoint to listen on (loopback by default).")
 @click.option("--wait-subscriber", type=float, default=10.0, show_default=True,
               help="Wait up to this many s for a strain subscriber.")
-def play_cmd(file, mapping, speed, afap, t_from, t_to, loops, listen, zenoh_config,
-             wait_subscriber):
+def play_cmd(file, mapping, speed, afap, t_from, t_to, loops, zenoh_cfg, wait_subscriber):
     """Publish a recording over Zenoh with its own timing, as if the bridge were live."""
-    from assess.io.zenoh_session import make_config
     from replay.player import play
     from replay.readers import read_file
 
     rec = read_file(file, mapping)
-    cfg = make_config(listen=[listen] if not zenoh_config else (), config_file=zenoh_config)
     t = time.perf_counter()
-    c = play(rec, cfg, None if afap else speed, t_from, t_to, loops, wait_subscriber)
+    c = play(rec, zenoh_cfg, None if afap else speed, t_from, t_to, loops, wait_subscriber)
     click.echo(f"played {c['strain']} strain frames, {c['axles']} axle events, "
                f"{c['truth']} truths of bridge {rec.bridge!r} in {time.perf_counter() - t:.1f} s"
                f" ({c['late']} late)")
@@ -148,20 +141,16 @@ def assess_cmd(file, mapping, span, mass_per_length, youngs_modulus, inertia, da
               help="Bridge name: records spanwise/<name>/**.")
 @click.option("--out", "out_file", type=click.Path(dir_okay=False), required=True,
               help="MCAP file to write (if it exists: FILE.1.mcap, ... ; never overwritten).")
-@click.option("--connect", default=f"tcp/127.0.0.1:{DEFAULT_PORT}", show_default=True,
-              help="Zenoh endpoint to connect to.")
-@click.option("--zenoh-config", type=click.Path(dir_okay=False), default=None,
-              help="Zenoh JSON5 configuration.")
+@zenoh_options("connect", "Zenoh endpoint to connect to.")
 @click.option("--seconds", type=float, default=None, help="Stop after this many s.")
 @ROTATE
-def record_cmd(bridge_name, out_file, connect, zenoh_config, seconds, rotate_hours):
+def record_cmd(bridge_name, out_file, zenoh_cfg, seconds, rotate_hours):
     """Record every stream of a bridge from Zenoh to MCAP (flushed every second)."""
     from assess.errors import RecordingError
     from assess.io.recording import free_name
-    from assess.io.zenoh_session import make_config
     from replay.player import record_bridge
 
-    cfg = make_config(connect=[connect] if not zenoh_config else (), config_file=zenoh_config)
+    cfg = zenoh_cfg
     rotate_s = _rotate_s(rotate_hours)
     out_file = free_name(out_file)[0]
     click.echo(f"recording to {out_file}")

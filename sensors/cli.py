@@ -8,9 +8,8 @@ import time
 import click
 import numpy as np
 
-from assess.cli import _beam, bridge_options
+from assess.cli import _beam, bridge_options, zenoh_options
 from assess.errors import ConfigError
-from assess.io.zenoh_session import DEFAULT_PORT
 from assess.model.road import ISO_CLASSES
 
 __all__ = ["sensors"]
@@ -101,17 +100,13 @@ def simulate_cmd(out_file, **kw):
               help="Publish K times faster than real time.")
 @click.option("--as-fast-as-possible", "afap", is_flag=True,
               help="Publish without pacing.")
-@click.option("--listen", default=f"tcp/127.0.0.1:{DEFAULT_PORT}", show_default=True,
-              help="Zenoh endpoint to listen on (loopback by default).")
-@click.option("--zenoh-config", type=click.Path(dir_okay=False), default=None,
-              help="Zenoh JSON5 configuration (routers elsewhere, TLS, access control).")
+@zenoh_options("listen", "Zenoh endpoint to listen on (loopback by default).")
 @click.option("--wait-subscriber", type=float, default=0.0, show_default=True,
               help="Wait up to this many s for a strain subscriber before starting.")
 @click.option("--seconds", type=float, default=None,
               help="Stop after this many s of data (before the trucks run out).")
-def run_cmd(speedup, afap, listen, zenoh_config, wait_subscriber, seconds, **kw):
+def run_cmd(speedup, afap, zenoh_cfg, wait_subscriber, seconds, **kw):
     """Publish a simulated bridge's streams over Zenoh (peer on loopback by default)."""
-    from assess.io.zenoh_session import make_config
     from sensors.service import meta_message, publish, stream_items
 
     if not afap and not speedup > 0:
@@ -119,7 +114,7 @@ def run_cmd(speedup, afap, listen, zenoh_config, wait_subscriber, seconds, **kw)
     if seconds is not None and not seconds > 0:
         raise ConfigError(f"seconds = {seconds:g} s: must be > 0")
     sim, beam, g = _simulation(**kw)
-    cfg = make_config(listen=[listen] if not zenoh_config else (), config_file=zenoh_config)
+    cfg = zenoh_cfg
     t = time.perf_counter()
     counts = publish(stream_items(sim), sim.bridge, meta_message(sim.bridge, beam, g,
                                                                  "simulation"),
@@ -132,21 +127,18 @@ def run_cmd(speedup, afap, listen, zenoh_config, wait_subscriber, seconds, **kw)
 @sensors.command("tail")
 @click.option("--name", "bridge_name", default="bridge1", show_default=True,
               help="Bridge name.")
-@click.option("--connect", default=f"tcp/127.0.0.1:{DEFAULT_PORT}", show_default=True,
-              help="Zenoh endpoint to connect to.")
-@click.option("--zenoh-config", type=click.Path(dir_okay=False), default=None,
-              help="Zenoh JSON5 configuration.")
+@zenoh_options("connect", "Zenoh endpoint to connect to.")
 @click.option("--count", type=int, default=0, help="Stop after this many messages (0: no).")
 @click.option("--seconds", type=float, default=0.0, help="Stop after this many s (0: no).")
 @click.option("--json", "as_json", is_flag=True, help="One JSON object per message.")
-def tail_cmd(bridge_name, connect, zenoh_config, count, seconds, as_json):
+def tail_cmd(bridge_name, zenoh_cfg, count, seconds, as_json):
     """Print a bridge's frames and events as they arrive (and its meta first)."""
     import queue
 
-    from assess.io.zenoh_session import key, make_config, open_session
+    from assess.io.zenoh_session import key, open_session
     from assess.wire import FrameCounters, WireError, decode, decode_strain
 
-    cfg = make_config(connect=[connect] if not zenoh_config else (), config_file=zenoh_config)
+    cfg = zenoh_cfg
     q: queue.Queue = queue.Queue(maxsize=10000)
     counters = FrameCounters()
     out = click.echo
