@@ -24,6 +24,7 @@ import numpy as np
 from assess.cli.options import count
 from assess.cli.types import FILTER_NOISE, OUT_DIR, SEED, Whole, positive
 from assess.errors import ConfigError
+from assess.model.traffic import DEFAULT_FLOW_VPH
 from sensors.cli import FaultText
 
 __all__ = ["demo", "run_demo"]
@@ -46,7 +47,8 @@ def _measurement(noise: float, ideal: bool, faults: tuple[str, ...]):
 
 
 def _publish_child(port: int, crossings: int, speedup: float, road: str, seed: int,
-                   noise: float, ideal: bool = False, faults: tuple[str, ...] = ()) -> None:
+                   noise: float, ideal: bool = False, faults: tuple[str, ...] = (),
+                   traffic: str = "fleet", flow: float = DEFAULT_FLOW_VPH) -> None:
     """The simulated bridge (in a child process)."""
     from assess.io.zenoh_session import make_config
     from assess.model import beam_preset
@@ -56,7 +58,8 @@ def _publish_child(port: int, crossings: int, speedup: float, road: str, seed: i
 
     beam = beam_preset(25)
     g = default_layout(beam, DEMO_GAUGES)
-    sim = BridgeSimulation("demo", beam, g, TrafficSpec("fleet", crossings, road=road),
+    sim = BridgeSimulation("demo", beam, g, TrafficSpec(traffic, crossings, road=road,
+                                                        flow_vph=flow),
                            _measurement(noise, ideal, faults), seed=seed)
     publish(stream_items(sim), "demo", meta_message("demo", beam, g, "simulation"),
             make_config(listen=[f"tcp/127.0.0.1:{port}"]), speedup, wait_subscriber_s=60.0)
@@ -64,11 +67,12 @@ def _publish_child(port: int, crossings: int, speedup: float, road: str, seed: i
 
 def run_demo(out_dir: Path, crossings: int = 40, speedup: float = 20.0, road: str = "A",
              seed: int = 1, noise: float = 1.0, echo=click.echo, ideal: bool = False,
-             faults: tuple[str, ...] = ()) -> dict:
+             faults: tuple[str, ...] = (), traffic: str = "fleet",
+             flow: float = DEFAULT_FLOW_VPH) -> dict:
     """Run the demo; returns the node's summary plus the paired rows. ``ideal``: gauges
     with white noise only; ``faults``: ``GAUGE:KIND@TIME[-UNTIL][=SIZE]`` texts
-    (:func:`sensors.faults.parse_fault`)."""
-    from assess.estimation.characteristic import characteristic_values
+    (:func:`sensors.faults.parse_fault`); ``traffic``: 'fleet' (trucks one at a time) or
+    'mixed' (both lanes, following and meeting, ``flow`` vehicles an hour in each)."""
     from assess.estimation.ingest import assessor_for
     from assess.estimation.results import PAIRED_HEADER, anomaly_lines, paired_line
     from assess.io.meta import query_meta
@@ -87,7 +91,7 @@ def run_demo(out_dir: Path, crossings: int = 40, speedup: float = 20.0, road: st
     port = free_port()
     child = mp.get_context("spawn").Process(
         target=_publish_child, args=(port, crossings, speedup, road, seed, noise, ideal,
-                                     faults), daemon=True)
+                                     faults, traffic, flow), daemon=True)
     child.start()
     cfg = make_config(connect=[f"tcp/127.0.0.1:{port}"])
     try:
@@ -101,7 +105,10 @@ def run_demo(out_dir: Path, crossings: int = 40, speedup: float = 20.0, road: st
         pending: list = []
         echo(f"simulated bridge: 25 m span, {len(meta.gauge_x_m)} gauges at "
              f"{', '.join(f'{x:.1f}' for x in meta.gauge_x_m)} m, {noise:g} microstrain noise, "
-             f"class {road} road, {crossings} trucks from the fleet at {speedup:g}x real time")
+             f"class {road} road, " + (
+                 f"{crossings} trucks from the fleet" if traffic == "fleet" else
+                 f"{crossings} vehicles of mixed traffic in both lanes ({flow:g} an hour "
+                 "each), following and meeting") + f", at {speedup:g}x real time")
         echo("gauges: " + ("ideal (white noise only)" if ideal else
                            f"realistic (zero offsets up to ±{m.offset_ue:g} microstrain, "
                            f"{m.thermal_ue_per_c:g} microstrain/°C over a "
@@ -110,22 +117,22 @@ def run_demo(out_dir: Path, crossings: int = 40, speedup: float = 20.0, road: st
         for f in m.faults:
             echo(f"fault: {f.gauge} {f.kind} from {f.t_s:g} s"
                  + ("" if f.until_s == float("inf") else f" to {f.until_s:g} s"))
-        echo("each cell: estimate / truth")
+        echo("each cell: estimate / truth (the factors are the event's: every vehicle on "
+             "the span together)")
         echo(PAIRED_HEADER)
 
         def pair():
-            truths = {int(t.crossing): t for t in node.truths}
+            truths = list(node.truths)
             for r in list(pending):
-                t0 = r.entry_s[0]
-                tr = next((t for t in truths.values()
-                           if abs(t.t_enter_ns * 1e-9 - t0) < 0.5), None)
+                tr = truth_of(r, truths)
                 if tr is None:
                     continue
                 pending.remove(r)
                 e = r.estimate
                 lo, hi = e.interval("fdaf")
                 row = {"crossing": r.crossing, "e": e, "truth": tr,
-                       "fdaf_in": lo <= tr.fdaf <= hi, "quality": r.quality}
+                       "fdaf_in": lo <= tr.event_fdaf <= hi, "quality": r.quality,
+                       "vehicles": e.event_vehicles, "first": e.vehicle == 0}
                 rows.append(row)
                 echo(paired_line(r, tr, row["fdaf_in"]))
 
@@ -144,26 +151,16 @@ def run_demo(out_dir: Path, crossings: int = 40, speedup: float = 20.0, road: st
             child.join()
     if not rows:
         raise ConfigError("demo: no crossing was assessed (see the node's status)")
-    est = {"FDAF": [r["e"].fdaf for r in rows],
-           "FDAF/DAF": [r["e"].safety_coefficient for r in rows]}
-    tru = {"FDAF": [r["truth"].fdaf for r in rows],
-           "FDAF/DAF": [r["truth"].safety_coefficient for r in rows]}
+    events = [r for r in rows if r["first"]]  # one row per event: its factors
     echo("")
-    echo(f"characteristic values over {count(len(rows), 'crossing')} (90 % bootstrap "
-         "intervals), "
-         "estimated | true:")
-    for name in est:
-        ce, ct = characteristic_values(est[name]), characteristic_values(tru[name])
-        echo(f"  {name:8s} " + "   ".join(
-            f"{k} {ce[k].value:.4f} [{ce[k].low:.4f}, {ce[k].high:.4f}] | {ct[k].value:.4f}"
-            for k in ("mean", "q95", "q99")))
-    err = np.array([abs(r["e"].fdaf - r["truth"].fdaf) for r in rows])
-    sc = np.array([100 * abs(r["e"].safety_coefficient / r["truth"].safety_coefficient - 1)
-                   for r in rows])
-    cover = np.mean([r["fdaf_in"] for r in rows])
-    echo(f"|FDAF error| median {np.median(err):.4f}, max {err.max():.4f}; |FDAF/DAF error| "
-         f"median {np.median(sc):.2f} %, max {sc.max():.2f} %; FDAF 95 % interval held the "
-         f"truth in {100 * cover:.0f} % of crossings")
+    kinds = [("", events)]
+    if any(r["vehicles"] > 1 for r in events):
+        kinds += [("single-vehicle ", [r for r in events if r["vehicles"] == 1]),
+                  ("multiple-presence ", [r for r in events if r["vehicles"] > 1])]
+    for what, sel in kinds:
+        if not sel:
+            continue
+        _summarize(what, sel, echo)
     aside: dict[str, dict[str, int]] = {}
     for r in rows:
         for g, why in r["quality"].excluded.items():
@@ -182,9 +179,47 @@ def run_demo(out_dir: Path, crossings: int = 40, speedup: float = 20.0, road: st
     return summary | {"rows": rows}
 
 
+def truth_of(r, truths):
+    """The simulation's truth of an assessed crossing: the vehicle of its lane whose first
+    axle entered nearest to it (within 0.5 s), or None."""
+    t0, lane = float(r.entry_s[0]), r.estimate.lane
+    near = [t for t in truths if t.lane == lane and abs(t.t_enter_ns * 1e-9 - t0) < 0.5]
+    return min(near, key=lambda t: abs(t.t_enter_ns * 1e-9 - t0), default=None)
+
+
+def _summarize(what: str, rows: list, echo) -> None:
+    """Characteristic values and errors of the events ``rows`` (one row each)."""
+    from assess.estimation.characteristic import characteristic_values
+
+    est = {"FDAF": [r["e"].fdaf for r in rows],
+           "FDAF/DAF": [r["e"].safety_coefficient for r in rows]}
+    tru = {"FDAF": [r["truth"].event_fdaf for r in rows],
+           "FDAF/DAF": [r["truth"].event_safety_coefficient for r in rows]}
+    echo(f"characteristic values over {count(len(rows), what + 'event')} (90 % bootstrap "
+         "intervals), estimated | true:")
+    for name in est:
+        ce, ct = characteristic_values(est[name]), characteristic_values(tru[name])
+        echo(f"  {name:8s} " + "   ".join(
+            f"{k} {ce[k].value:.4f} [{ce[k].low:.4f}, {ce[k].high:.4f}] | {ct[k].value:.4f}"
+            for k in ("mean", "q95", "q99")))
+    err = np.array([abs(r["e"].fdaf - r["truth"].event_fdaf) for r in rows])
+    sc = np.array([100 * abs(r["e"].safety_coefficient
+                             / r["truth"].event_safety_coefficient - 1) for r in rows])
+    cover = np.mean([r["fdaf_in"] for r in rows])
+    echo(f"  |FDAF error| median {np.median(err):.4f}, max {err.max():.4f}; |FDAF/DAF error| "
+         f"median {np.median(sc):.2f} %, max {sc.max():.2f} %; FDAF 95 % interval held the "
+         f"truth in {100 * cover:.0f} % of events")
+
+
 @click.command("demo")
 @click.option("--crossings", type=Whole(1, 100_000), default=40, show_default=True,
-              help="Number of trucks.")
+              help="Number of vehicles.")
+@click.option("--traffic", type=click.Choice(["fleet", "mixed"]), default="fleet",
+              show_default=True,
+              help="Trucks of the fleet one at a time, or mixed traffic in both lanes "
+                   "(trucks, light trucks and cars, following and meeting; docs/SENSORS.md).")
+@click.option("--flow", type=positive("vehicles/h", high=1e4), default=DEFAULT_FLOW_VPH,
+              show_default=True, help="Mixed traffic: vehicles an hour in each lane.")
 @click.option("--speedup", type=positive(), default=20.0, show_default=True,
               help="Times faster than real time.")
 @click.option("--road", type=click.Choice(["smooth", "A", "B", "C"], case_sensitive=False),
@@ -200,11 +235,11 @@ def run_demo(out_dir: Path, crossings: int = 40, speedup: float = 20.0, road: st
                    "g04:dead_zero@120; repeatable.")
 @click.option("--out", "out_dir", type=OUT_DIR, default=None,
               help="Folder for the MCAP and .rrd files [default: runs/demo-<time>].")
-def demo(crossings, speedup, road, seed, noise, ideal, faults, out_dir):
+def demo(crossings, traffic, flow, speedup, road, seed, noise, ideal, faults, out_dir):
     """A simulated bridge and the assessment node on loopback: estimates beside the truth."""
     out = Path(out_dir) if out_dir else Path("runs") / time.strftime("demo-%Y%m%d-%H%M%S")
     OUT_DIR.check(out, "--out")
     t = time.perf_counter()
     run_demo(out, crossings, speedup, road.upper() if road.lower() != "smooth" else "smooth",
-             seed, noise, ideal=ideal, faults=faults)
+             seed, noise, ideal=ideal, faults=faults, traffic=traffic, flow=flow)
     click.echo(f"demo finished in {time.perf_counter() - t:.0f} s; files in {out}/")

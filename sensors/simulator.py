@@ -44,6 +44,8 @@ from assess.model.event import (
     Event,
     EventVehicle,
     lane_extent,
+    load_events,
+    passage_metrics,
     simulate_event,
     vehicle_metrics,
 )
@@ -381,7 +383,7 @@ class BridgeSimulation:
                 "uplift_steps": m.uplift_steps,
                 **self._chain_truth(start, speed, v.length),
                 "event": k, "lane": "forward", "event_vehicles": 1, "event_crossings": [k],
-                "alone": True,
+                "alone": True, **_event_truth(m),
             }
         # one more gap so the last crossing's free vibration is recorded too
         tail = int(math.ceil(max(tr.min_gap_s, 1.0) / dt))
@@ -393,6 +395,7 @@ class BridgeSimulation:
         since the previous one; then the last event's free vibration."""
         s, tr, L = self.settings, self.traffic, self.beam.span
         dt = s.dt
+        n_events = 0
         for e_idx, group in enumerate(self._groups):
             g0, ev = self._event(group)
             # the first step with an axle on the span: the beam's state applies there, after
@@ -424,8 +427,15 @@ class BridgeSimulation:
             if self.keep_envelopes:
                 env = c.total_moment(section_grid(L, 0.05)).max(axis=0)
                 self.envelopes += [env] * len(group)
-            event = {"event": e_idx, "event_vehicles": len(group),
-                     "event_crossings": list(group)}
+            # the load events (vehicles on the span together): what the node assesses as one
+            loads = {}
+            for members in load_events(c.passages):
+                em = m if len(group) == 1 else passage_metrics(c, members)
+                for j in members:
+                    loads[j] = {"event": n_events, "event_vehicles": len(members),
+                                "event_crossings": sorted(group[i] for i in members),
+                                **_event_truth(em)}
+                n_events += 1
             own = vehicle_metrics(c) if len(group) > 1 else None
             for j, (k, p) in enumerate(zip(group, c.passages, strict=True)):
                 v = self.plan[k].vehicle.system()
@@ -445,7 +455,7 @@ class BridgeSimulation:
                     "static_max_mid_Nm": f.static_max_mid, "static_max_Nm": f.static_max,
                     "max_total_Nm": f.max_total, "max_total_mid_Nm": f.max_total_mid,
                     "safety_coefficient": f.safety_coefficient,
-                    "uplift_steps": m.uplift_steps, **event,
+                    "uplift_steps": m.uplift_steps, **loads[j],
                     **self._chain_truth_s(t_enter, t_exit),
                 }
         tail = int(math.ceil(max(tr.min_gap_s, 1.0) / dt))
@@ -537,6 +547,14 @@ class BridgeSimulation:
         self._seq += 1
         return StrainBlock(self.bridge, self._seq, self.t0_ns + self._pending_t0,
                            self.gauges.sample_rate, np.ascontiguousarray(block))
+
+
+def _event_truth(m) -> dict:
+    """The truth of a load event's factors (against the static moment of all its vehicles)
+    from its metrics."""
+    return {"event_daf": m.daf, "event_fdaf": m.fdaf, "event_cop_m": m.cop,
+            "event_safety_coefficient": m.safety_coefficient,
+            "event_static_max_mid_Nm": m.static_max_mid, "event_max_total_Nm": m.max_total}
 
 
 def record_arrays(events):

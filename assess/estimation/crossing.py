@@ -31,21 +31,45 @@ from assess.model.moment import (
     field_maximum,
     influence_line,
     section_grid,
-    static_envelope,
     static_moment,
 )
 
-__all__ = ["MAX_AXLE_GAP_S", "PLAUSIBLE_SPEED_MS", "CrossingEstimate", "Vehicle",
+__all__ = ["LANES", "MAX_AXLE_GAP_S", "PLAUSIBLE_SPEED_MS", "CrossingEstimate", "Vehicle",
+           "VehicleEstimate",
            "axle_geometry", "crossing_log_likelihood", "entry_runs", "estimate_crossing",
-           "first_vehicle", "group_axles", "mirrored", "pair_exits", "quiet_zero",
+           "estimate_event", "first_vehicle", "group_axles", "pair_exits", "quiet_zero",
            "transit_range", "vehicle_exits"]
 
 
 @dataclass(frozen=True, eq=False)
+class VehicleEstimate:
+    """One vehicle of an event: its lane, speed and axles (from its passages) and its
+    identified static axle loads (N), weight (N) and the weight's standard deviation."""
+
+    lane: str
+    speed: float  # m/s
+    t_first_entry: float  # s, its first axle at its lane's entry support
+    axle_offsets: np.ndarray  # m behind its first axle
+    static_loads: np.ndarray  # N
+    gross_weight: float  # N
+    gross_weight_sd: float  # N
+    entry_s: np.ndarray  # s, each axle at its lane's entry detector
+    exit_s: np.ndarray  # s, ... and at its exit detector
+
+
+@dataclass(frozen=True, eq=False)
 class CrossingEstimate:
-    """One crossing's assessment. ``*_sd`` are standard deviations from the smoother's
-    covariance (linearized at the estimate); ``cop_interval`` holds the sections whose
-    estimated envelope is within 1.96 standard deviations of the maximum."""
+    """One event's assessment: DAF, FDAF, COP and FDAF/DAF of every vehicle on the span
+    together (against the static moment of all of them), and its vehicles
+    (:attr:`vehicles`). ``*_sd`` are standard deviations from the smoother's covariance
+    (linearized at the estimate); ``cop_interval`` holds the sections whose estimated
+    envelope is within 1.96 standard deviations of the maximum.
+
+    The vehicle fields (``speed``, ``axle_offsets``, ``static_loads``, ``gross_weight``,
+    ``gross_weight_sd``, ``t_first_entry``, ``lane``) are those of vehicle :attr:`vehicle`
+    of the event (the first, or the one :meth:`for_vehicle` chose): an event of several
+    vehicles is reported vehicle by vehicle, each with the event's factors, never as one
+    vehicle of summed weight."""
 
     daf: float
     fdaf: float
@@ -80,10 +104,25 @@ class CrossingEstimate:
     moment_at_max: np.ndarray | None = None  # (n_x,) M(x, t of the maximum), N m
     lane: str = "forward"  # the vehicle's lane: forward (x = 0 to L) or backward
     span: float = math.nan  # m (for the positions of a backward vehicle)
+    vehicles: tuple = ()  # every vehicle of the event (VehicleEstimate), in order of entry
+    vehicle: int = 0  # which of them the vehicle fields are of
 
     @property
     def safety_coefficient(self) -> float:
         return self.fdaf / self.daf
+
+    @property
+    def event_vehicles(self) -> int:
+        """How many vehicles the event had."""
+        return max(1, len(self.vehicles))
+
+    def for_vehicle(self, j: int) -> CrossingEstimate:
+        """The same estimate with the vehicle fields of vehicle ``j`` of the event."""
+        v = self.vehicles[j]
+        return dataclasses.replace(
+            self, speed=v.speed, axle_offsets=v.axle_offsets, static_loads=v.static_loads,
+            gross_weight=v.gross_weight, gross_weight_sd=v.gross_weight_sd,
+            t_first_entry=v.t_first_entry, lane=v.lane, vehicle=j)
 
     def interval(self, name: str, z: float = 1.959964) -> tuple[float, float]:
         """The central interval of ``name`` (daf, fdaf, safety_coefficient, gross_weight) of
@@ -98,24 +137,6 @@ class CrossingEstimate:
         t = np.asarray(t_s, float)
         x = self.speed * (t[..., None] - self.t_first_entry) - self.axle_offsets
         return self.span - x if self.lane == "backward" else x
-
-
-def mirrored(e: CrossingEstimate, span: float) -> CrossingEstimate:
-    """The estimate of a vehicle of the backward lane from that of its mirror image: the
-    forward crossing of the same bridge with every section x at L - x (the beam is
-    symmetric; the model saw the gauges at L - x_g). Factors, loads and speed are the same;
-    every section is mirrored back."""
-    lo, hi = e.cop_interval
-
-    def flip(a):
-        return None if a is None else np.ascontiguousarray(a[::-1])
-
-    return dataclasses.replace(
-        e, cop=span - e.cop, static_cop=span - e.static_cop,
-        cop_interval=(span - hi, span - lo),
-        sections=None if e.sections is None else np.ascontiguousarray(span - e.sections[::-1]),
-        envelope=flip(e.envelope), moment_at_max=flip(e.moment_at_max), lane="backward",
-        span=float(span))
 
 
 MAX_AXLE_GAP_S = 1.0  # entry passages further apart than this are of different vehicles
@@ -343,13 +364,33 @@ def quiet_zero(tm, ym, cnt, t_entry: float) -> np.ndarray:
                     0.0)
 
 
-def _forward(model: EstimatorModel, t_s, strain, entry_s, exit_s, noise_sd, decimate,
-             levels):
+LANES = ("forward", "backward")  # forward: x = 0 to L; backward: x = L to 0
+
+
+def _event_axles(vehicles, L: float, tm: np.ndarray):
+    """Every axle's x at the steps ``tm`` (n_t, na) and its velocity (na,) m/s, in the
+    vehicles' order, and each vehicle's (lane, speed, first entry, offsets, entries,
+    exits). A vehicle's passages are at its lane's entry (x = 0 forward, x = L backward)
+    and exit detectors."""
+    pos, vel, geo = [], [], []
+    for entry_s, exit_s, lane in vehicles:
+        if lane not in LANES:
+            raise ConfigError(f"lane = {lane!r}: allowed are 'forward' and 'backward'")
+        entry_s, exit_s = np.asarray(entry_s, float), np.asarray(exit_s, float)
+        speed, offs = axle_geometry(entry_s, exit_s, L)
+        s = speed * (tm[:, None] - entry_s[0]) - offs  # distance past the entry support
+        pos.append(s if lane == "forward" else L - s)
+        vel.append(np.full(offs.size, speed if lane == "forward" else -speed))
+        geo.append((lane, speed, float(entry_s[0]), offs, entry_s, exit_s))
+    return np.concatenate(pos, axis=1), np.concatenate(vel), geo
+
+
+def _forward(model: EstimatorModel, t_s, strain, vehicles, noise_sd, decimate, levels):
     """Block means, the model's matrices and the forward filter at the most likely of the
     dynamic-force ``levels``; everything the smoother and the maxima need, as a dict."""
-    b = model.beam
-    L = b.span
-    speed, offs = axle_geometry(entry_s, exit_s, L)
+    L = model.beam.span
+    if not vehicles:
+        raise ConfigError("event: no vehicle (at least one with its axle passages)")
     if strain.ndim != 2 or strain.shape[1] != len(model.gauge_x):
         raise ConfigError(f"strain: shape {strain.shape}, expected (samples, "
                           f"{len(model.gauge_x)} gauges)")
@@ -363,8 +404,10 @@ def _forward(model: EstimatorModel, t_s, strain, entry_s, exit_s, noise_sd, deci
     ym = np.where(fin, y, 0.0).sum(axis=1) / np.maximum(cnt, 1)  # NaN-aware block mean
     tm = t_s[:n].reshape(n // k, k).mean(axis=1)
     dt = float(tm[1] - tm[0])
-    zero = quiet_zero(tm, ym, cnt, float(entry_s[0]))
-    na, N, G = offs.size, model.modes, strain.shape[1]
+    pos, vel, geo = _event_axles(vehicles, L, tm)  # (n_t, na) axle positions at the steps
+    t_first = min(g[2] for g in geo)
+    zero = quiet_zero(tm, ym, cnt, t_first)
+    na, N, G = pos.shape[1], model.modes, strain.shape[1]
     dim = 2 * N + 2 * na + G
     ip = slice(2 * N, 2 * N + na)  # static loads
     ib = slice(2 * N + 2 * na, dim)  # the gauges' zeros b_g, after zeroing
@@ -375,21 +418,21 @@ def _forward(model: EstimatorModel, t_s, strain, entry_s, exit_s, noise_sd, deci
     P0[N:2 * N] = (1e-2) ** 2
     P0[ip] = model.load_prior[1] ** 2
     P0[ib] = model.zero_sd**2
-    t_first = float(entry_s[0])
-    pos = speed * (tm[:, None] - t_first) - offs  # (n_t, na) axle positions at the steps
     # Fs[k] leads from step k to k + 1 (axles at mid-step), as the smoother expects
     pg = model.modal_block(dt)
-    Fs, _ = transition(model, dt, pos + 0.5 * speed * dt, pg, zeros=True)
+    mid_step = pos + 0.5 * dt * vel
+    Fs, _ = transition(model, dt, mid_step, pg, zeros=True)
     Hs = measurement_matrix(model, pos, zeros=True)
     # a missing gauge (no finite sample in a block) carries no information: huge variance
     r = np.where(cnt > 0, noise_sd**2 / np.maximum(cnt, 1), 1e12 * noise_sd**2)
     Rs = r[:, :, None] * np.eye(r.shape[1])
     zs = np.where(cnt > 0, ym - zero, 0.0)[:, :, None]
-    # Until the front axle reaches the span the dynamic forces touch nothing (their rows of
-    # F and H are zero) and stay at their stationary prior, so the steps before entry are
-    # filtered once and shared by every candidate force level.
+    # Until an axle reaches the span the dynamic forces touch nothing (their rows of F and
+    # H are zero) and stay at their stationary prior, so the steps before the first entry
+    # are filtered once and shared by every candidate force level.
     fb = slice(2 * N + na, 2 * N + 2 * na)
-    k0 = int(np.searchsorted(pos[:, 0] + 0.5 * speed * dt, 0.0))
+    on = np.any((mid_step >= 0.0) & (mid_step <= L), axis=1)
+    k0 = int(np.argmax(on)) if on.any() else zs.shape[0]
     k0 = min(max(k0, 1), zs.shape[0] - 1)
     P0[fb] = levels[0] ** 2
     _, Q = transition(model, dt, pos[:1], pg, force_sd=levels[0], zeros=True)
@@ -413,7 +456,7 @@ def _forward(model: EstimatorModel, t_s, strain, entry_s, exit_s, noise_sd, deci
             Pf_pre[:, fb, fb] = np.eye(na) * fsd**2
             Xf = np.concatenate([pre[0], out[0]])
             Pf = np.concatenate([Pf_pre, out[1]])
-    return dict(L=L, speed=speed, offs=offs, ym=ym, cnt=cnt, tm=tm, dt=dt, na=na, N=N,
+    return dict(L=L, geo=geo, vel=vel, ym=ym, cnt=cnt, tm=tm, dt=dt, na=na, N=N,
                 dim=dim, ip=ip, ib=ib, zero=zero, t_first=t_first, pos=pos, Fs=Fs, Hs=Hs,
                 Xf=Xf, Pf=Pf, Qs=Qs, force_sd=force_sd, log_likelihood=best_ll)
 
@@ -425,15 +468,39 @@ def crossing_log_likelihood(model: EstimatorModel, t_s, strain, entry_s, exit_s,
     does not depend on the passages): how well a hypothesis of speed and axles explains the
     record, at one dynamic-force level (the model's middle one by default)."""
     lv = (force_sd,) if force_sd else (model.force_sd[len(model.force_sd) // 2],)
-    return _forward(model, t_s, strain, entry_s, exit_s, noise_sd, decimate, lv)[
-        "log_likelihood"]
+    return _forward(model, t_s, strain, [(entry_s, exit_s, "forward")], noise_sd, decimate,
+                    lv)["log_likelihood"]
 
 
 def estimate_crossing(model: EstimatorModel, t_s: np.ndarray, strain: np.ndarray,
                       entry_s: np.ndarray, exit_s: np.ndarray, noise_sd: float,
                       decimate: int = 4, section_spacing: float = 0.05,
-                      display_spacing: float = 0.5) -> CrossingEstimate:
-    """Estimate one crossing.
+                      display_spacing: float = 0.5, lane: str = "forward"
+                      ) -> CrossingEstimate:
+    """Estimate one vehicle's crossing: :func:`estimate_event` of one vehicle.
+
+    Parameters
+    ----------
+    entry_s, exit_s : ndarray (n_axles,)
+        Times at which each axle passes its lane's entry and exit supports, s.
+    lane : {'forward', 'backward'}
+    (the others as for :func:`estimate_event`)
+    """
+    return estimate_event(model, t_s, strain, [(entry_s, exit_s, lane)], noise_sd,
+                          decimate, section_spacing, display_spacing)
+
+
+def estimate_event(model: EstimatorModel, t_s: np.ndarray, strain: np.ndarray, vehicles,
+                   noise_sd: float, decimate: int = 4, section_spacing: float = 0.05,
+                   display_spacing: float = 0.5) -> CrossingEstimate:
+    """Estimate one event: every vehicle on the span together, each axle at the position
+    its passages give, one state holding them all (following and meeting vehicles are
+    estimated jointly, not one at a time).
+
+    The event's static reference is the static moment of all its vehicles at their
+    positions, from the identified static loads: its mid-span maximum over the record
+    (the instants an axle passes mid-span included, so exact for any mix of speeds and
+    directions), as the model's event truth defines it (docs/MODEL.md, "Events").
 
     Parameters
     ----------
@@ -442,8 +509,9 @@ def estimate_crossing(model: EstimatorModel, t_s: np.ndarray, strain: np.ndarray
         Sample times, s (uniform).
     strain : ndarray (n, n_gauges)
         Gauge strains (plain ratio), NaN where missing.
-    entry_s, exit_s : ndarray (n_axles,)
-        Times at which each axle passes x = 0 and x = L, s.
+    vehicles : sequence of (entry_s, exit_s, lane)
+        Each vehicle's axle passages at its lane's entry and exit supports, s (ndarrays
+        (n_axles,)), and its lane, 'forward' (x = 0 to L) or 'backward' (x = L to 0).
     noise_sd : float
         Standard deviation of the strain noise per sample (plain ratio).
     decimate : int
@@ -452,11 +520,17 @@ def estimate_crossing(model: EstimatorModel, t_s: np.ndarray, strain: np.ndarray
         Section grid of the maximum search, m.
     display_spacing : float
         Section grid of the returned envelope and moment line, m.
+
+    Returns
+    -------
+    CrossingEstimate
+        With :attr:`~CrossingEstimate.vehicles` (in the order given) and the vehicle
+        fields of the first.
     """
-    f = _forward(model, t_s, strain, entry_s, exit_s, noise_sd, decimate, model.force_sd)
+    f = _forward(model, t_s, strain, list(vehicles), noise_sd, decimate, model.force_sd)
     b = model.beam
-    L, speed, offs, ym, cnt, tm, dt = (f[k] for k in ("L", "speed", "offs", "ym", "cnt", "tm",
-                                                       "dt"))
+    L, geo, vel, ym, cnt, tm, dt = (f[k] for k in ("L", "geo", "vel", "ym", "cnt", "tm",
+                                                    "dt"))
     na, N, dim, ip, t_first, pos, Fs, Hs = (f[k] for k in ("na", "N", "dim", "ip", "t_first",
                                                           "pos", "Fs", "Hs"))
     n_m = 2 * N + 2 * na  # moments do not depend on the gauges' zeros (the last states)
@@ -479,19 +553,20 @@ def estimate_crossing(model: EstimatorModel, t_s: np.ndarray, strain: np.ndarray
     xs = section_grid(L, section_spacing)
     best, g, t_best, mid, t_mid = field_maximum(xs, L, model.kappa, pos, dt,
                                                 np.maximum(forces, 0.0), qdd)
-    env, gov = static_envelope(xs, P_hat, offs, L)
+    # the static reference: the static loads at the axles' positions, no inertia
     i_mid = (len(xs) - 1) // 2
-    ref = float(env[i_mid])
+    _, g_st, _, ref, t_ref = field_maximum(xs, L, np.zeros(1), pos, dt,
+                                           np.broadcast_to(P_hat, pos.shape),
+                                           np.zeros((pos.shape[0], 1)))
     # -- uncertainty: delta method on the smoothed Gaussian (linear in the state at the
-    # instants of the two maxima; the static reference is linear in the static loads for the
-    # governing axle over mid-span)
+    # instants of the two maxima; the static reference is linear in the static loads at
+    # the axles' positions of its own maximum)
     n1 = min(int(round(t_best / dt)), X.shape[0] - 1)
     n2 = min(int(round(t_mid / dt)), X.shape[0] - 1)
     h1 = rows(xs[g], pos[n1])
     h2 = rows(xs[i_mid], pos[n2])
-    xk = L / 2 + offs[gov[i_mid]] - offs
     h_ref = np.zeros(dim)
-    h_ref[ip] = influence_line(np.array([L / 2]), xk, L)[:, 0]
+    h_ref[ip] = influence_line(np.array([L / 2]), pos[0] + vel * t_ref, L)[:, 0]
     C12 = _cross_covariance(Ps, Ks, n1, n2)
 
     def sd(g1, g2):
@@ -499,7 +574,7 @@ def estimate_crossing(model: EstimatorModel, t_s: np.ndarray, strain: np.ndarray
         return math.sqrt(max(float(v), 0.0))
 
     if not (ref > 0 and mid > 0):  # nothing loaded the span: no factor to report
-        raise ConfigError(f"crossing at {t_first:.3f} s: no load seen (static mid-span "
+        raise ConfigError(f"event at {t_first:.3f} s: no load seen (static mid-span "
                           f"reference {ref:.3g} N m, mid-span maximum {mid:.3g} N m); "
                           f"the axle passages do not match the strains")
     zero = np.zeros(dim)
@@ -507,7 +582,6 @@ def estimate_crossing(model: EstimatorModel, t_s: np.ndarray, strain: np.ndarray
     fdaf_sd = k_f * sd(h1 / ref - best / ref**2 * h_ref, zero)
     daf_sd = k_d * sd(zero, h2 / ref - mid / ref**2 * h_ref)
     safety_sd = k_s * sd(h1 / mid, -best / mid**2 * h2)
-    cov = Ps[-1][ip, ip] * k_w**2
     # -- the field for display and the COP interval
     xd = section_grid(L, display_spacing)
     Md = _moment_field(xd, model, forces, pos, qdd)
@@ -528,19 +602,31 @@ def estimate_crossing(model: EstimatorModel, t_s: np.ndarray, strain: np.ndarray
     with np.errstate(invalid="ignore"):  # a gauge without data: NaN
         by_gauge = np.sqrt(np.where(cnt > 0, (ym - fit) ** 2, 0.0).sum(axis=0)
                            / (cnt > 0).sum(axis=0))
+    # each vehicle's loads and weight (its block of the static loads' covariance)
+    cov = Ps[-1][ip, ip] * k_w**2
+    found, a = [], 0
+    for lane, speed, t0, offs, ent, ext in geo:
+        blk = slice(a, a + offs.size)
+        a += offs.size
+        found.append(VehicleEstimate(
+            lane, speed, t0, np.array(offs), P_hat[blk].copy(), float(P_hat[blk].sum()),
+            float(math.sqrt(max(cov[blk, blk].sum(), 0.0))), ent.copy(), ext.copy()))
+    v0 = found[0]
     # (copies, not views: an estimate must not keep the whole filter run alive)
     return CrossingEstimate(
-        daf=mid / ref, fdaf=best / ref, cop=float(xs[g]), static_loads=P_hat.copy(),
-        gross_weight=float(P_hat.sum()), gross_weight_sd=float(math.sqrt(max(cov.sum(), 0.0))),
-        speed=speed, max_total=best, max_total_mid=mid, static_max_mid=ref,
-        static_cop=float(xs[int(np.argmax(env))]), daf_sd=daf_sd, fdaf_sd=fdaf_sd,
+        daf=mid / ref, fdaf=best / ref, cop=float(xs[g]), static_loads=v0.static_loads,
+        gross_weight=v0.gross_weight, gross_weight_sd=v0.gross_weight_sd,
+        speed=v0.speed, max_total=best, max_total_mid=mid, static_max_mid=ref,
+        static_cop=float(xs[g_st]), daf_sd=daf_sd, fdaf_sd=fdaf_sd,
         safety_sd=safety_sd,
         cop_interval=(cop_lo, cop_hi),
-        axle_offsets=np.array(offs), t_first_entry=t_first, time_of_max=float(tm[0] + t_best),
+        axle_offsets=v0.axle_offsets, t_first_entry=v0.t_first_entry,
+        time_of_max=float(tm[0] + t_best),
         force_sd=force_sd, residual_rms=float(np.sqrt(np.mean((ym - fit)[cnt > 0] ** 2))),
         residual_by_gauge=by_gauge, zero_path=X[:, f["ib"]].copy(),
         times=np.array(tm), fitted_strain=fit, sections=xd,
-        envelope=Md.max(axis=0), moment_at_max=Md[n1].copy())
+        envelope=Md.max(axis=0), moment_at_max=Md[n1].copy(), lane=v0.lane, span=float(L),
+        vehicles=tuple(found))
 
 
 def _log_likelihood(zs, Hs, Rs, Xp, Pp) -> float:

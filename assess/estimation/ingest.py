@@ -500,7 +500,7 @@ def assessment_message(bridge: str, r: CrossingResult) -> bytes:
                   gauges_used=list(q.gauges_used), excluded_gauges=list(q.excluded),
                   excluded_reasons=list(q.excluded.values()),
                   residual_health=q.residual_health, model_misfit=q.model_misfit,
-                  lane=e.lane)
+                  lane=e.lane, event=r.event, event_vehicles=e.event_vehicles)
 
 
 def assessor_for(beam, gauge_x, depth: float, sample_rate: float, noise_ue: float,

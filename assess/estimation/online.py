@@ -32,7 +32,6 @@ so a missed exit cannot take the next vehicle's. A crossing that cannot be asses
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import warnings
 from collections import deque
@@ -46,9 +45,8 @@ from assess.estimation.crossing import (
     MAX_AXLE_GAP_S,
     CrossingEstimate,
     axle_geometry,
-    estimate_crossing,
+    estimate_event,
     first_vehicle,
-    mirrored,
     transit_range,
 )
 from assess.estimation.detection import (
@@ -72,11 +70,13 @@ from assess.estimation.gauge_checks import (
 )
 from assess.estimation.quality import GAUGE_FAULTS, Quality
 from assess.estimation.statespace import EstimatorModel
+from assess.model.event import EVENT_GAP_S
 from assess.units import ms_to_kmh
 
 __all__ = ["ALARMS", "GAUGE_RANGE", "HEAVIEST_VEHICLE_N", "LANE_DETECTORS",
-           "MAX_AXLE_SPACING_M", "MAX_VEHICLE_AXLES", "NOT_ASSESSED", "CrossingResult",
-           "NotAssessed", "OnlineAssessor", "REORDER_FRAMES", "largest_strain", "spikes"]
+           "MAX_AXLE_SPACING_M", "MAX_EVENT_AXLES", "MAX_VEHICLE_AXLES", "NOT_ASSESSED",
+           "CrossingResult", "NotAssessed", "OnlineAssessor", "REORDER_FRAMES",
+           "largest_strain", "spikes"]
 
 # How far back a frame may arrive and still count as late (filling its gap), not as a
 # restarted sensor: a crossing with a gap waits at most this many frames for it.
@@ -99,9 +99,9 @@ NOT_ASSESSED = {
     "no_axles_found": "the static fit found no axle",
     "too_few_gauges": "fewer good gauges than the assessment needs (the others set aside "
                       "as faulty)",
-    "multiple_presence": "another vehicle on the span during the crossing or its quiet "
-                         "second before (following or meeting): one vehicle's model would "
-                         "answer wrongly",
+    "multiple_presence": "on the span together with a vehicle that could not be assessed, "
+                         "or in an event of more axles than the joint estimate takes "
+                         "(MAX_EVENT_AXLES): the event has no answer",
     "vehicles_not_separable": "the axle passages look like more than one vehicle the "
                               "detectors cannot tell apart (too long, too many axles or too "
                               "wide a gap for one vehicle)",
@@ -118,7 +118,9 @@ LANE_DETECTORS = {"entry": ("forward", "entry"), "exit": ("forward", "exit"),
 # semitrailer with a 7-8 m gap, which is then flagged too (not assessed, never wrong)
 MAX_VEHICLE_AXLES = 9
 MAX_AXLE_SPACING_M = 6.5
-_OVERLAP_TOL_S = 1e-3
+# an event (vehicles on the span together, estimated jointly) of more axles than this is
+# not assessed: the state grows by two per axle and the smoother's cost with its cube
+MAX_EVENT_AXLES = 40
 # Anomalies of the input that are not crossings: counted under these names.
 ALARMS = {
     "implausible_samples": "strain samples outside the gauges' range or infinite (missing)",
@@ -199,7 +201,10 @@ def spikes(y: np.ndarray, limit: float) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class CrossingResult:
-    """One assessed crossing: its number, how it was found, the estimate."""
+    """One assessed vehicle's crossing: its number, how it was found, its passages and the
+    estimate of its event (the event's factors, this vehicle's speed, loads and weight:
+    :meth:`CrossingEstimate.for_vehicle`). The vehicles of one event share ``event``, the
+    number of the event's first vehicle's crossing."""
 
     crossing: int
     detection: str  # 'detectors' | 'strain'
@@ -208,6 +213,24 @@ class CrossingResult:
     estimate: CrossingEstimate
     characteristic: dict[str, Characteristic] = field(default_factory=dict)
     quality: Quality = field(default_factory=Quality)
+    event: int = -1  # [default: this crossing's number]
+
+    def __post_init__(self) -> None:
+        if self.event < 0:
+            object.__setattr__(self, "event", self.crossing)
+
+
+@dataclass
+class _Member:
+    """A vehicle decided and waiting for its event to close: its passages, lane, when it
+    left the span, and why it cannot be assessed ("" if it can)."""
+
+    entries: list
+    exits: list
+    lane: str
+    end: float
+    reason: str = ""
+    detail: str = ""
 
 
 @dataclass(frozen=True, eq=False)
@@ -246,7 +269,7 @@ class OnlineAssessor:
     buffer_s : float
         Longest strain record kept, s.
     window : int
-        Characteristic values are over the last ``window`` crossings (:attr:`history`):
+        Characteristic values are over the last ``window`` events (:attr:`history`):
         memory and time per crossing stay bounded however long the stream runs. The
         assessor keeps no results; its caller does, as many as it needs (the latest 100
         crossings not assessed are in :attr:`not_assessed`).
@@ -310,7 +333,7 @@ class OnlineAssessor:
         # offline gives the same values)
         self.crossing_base = 0
         self.counters = {"frames": 0, "samples": 0, "missing_samples": 0, "restarts": 0,
-                         "late_frames": 0, "clock_resets": 0, "crossings": 0,
+                         "late_frames": 0, "clock_resets": 0, "crossings": 0, "events": 0,
                          "failed_crossings": 0, "late_axles": 0} | dict.fromkeys(ALARMS, 0) \
             | {f"failed_{r}": 0 for r in NOT_ASSESSED} | {"gauge_excluded": 0} \
             | {f"gauge_{r}": 0 for r in GAUGE_FAULTS}
@@ -318,8 +341,9 @@ class OnlineAssessor:
         self._offset = False  # the record's zero is off (an episode counted once)
         if not (isinstance(window, int) and window >= 1):
             raise ConfigError(f"window = {window!r} crossings: must be an integer >= 1")
-        # (FDAF, FDAF/DAF) of the latest `window` crossings, for the characteristic values
-        self.history: deque[tuple[float, float]] = deque(maxlen=window)
+        # (FDAF, FDAF/DAF, vehicles) of the latest `window` events, for the characteristic
+        # values
+        self.history: deque[tuple[float, float, int]] = deque(maxlen=window)
         self._reset_record()
         self._clear_passages()
         self._gen = 0  # the sensor's run the record belongs to
@@ -348,9 +372,12 @@ class OnlineAssessor:
         return self._lane(lane)[0 if role == "entry" else 1]
 
     def _reset_record(self) -> None:
-        # (first entry, last exit) of the latest vehicles decided on this record, either
-        # lane (a new record has a new clock: none of them)
-        self._occupied: deque[tuple[float, float]] = deque(maxlen=32)
+        # the vehicles of the event being gathered (both lanes), when its last vehicle
+        # leaves the span, and when the previous event's did (a new record has a new
+        # clock: none of them)
+        self._event: list[_Member] = []
+        self._event_end = -math.inf
+        self._last_event_end = -math.inf
         # each gauge's running zero (the plausible range is about it), NaN until a frame:
         # a new record (a restarted sensor, a clock jump) may come with a new zero
         self.zero = np.full(self.n_gauges, np.nan)
@@ -389,6 +416,7 @@ class OnlineAssessor:
             strain = np.where(bad, np.nan, strain)
         self.counters["frames"] += 1
         self.counters["samples"] += strain.shape[0]
+        done: list[CrossingResult] = []  # the event a new record ends
         if self._t0 is None:
             self._t0 = float(t0_s)
             if generation is not None and generation != self._gen:
@@ -396,14 +424,15 @@ class OnlineAssessor:
         else:
             k = int(round((t0_s - self._t0) * self.fs)) - self._n
             if generation is not None and generation != self._gen:  # a restarted sensor
-                self._new_record(t0_s, generation)
+                done = self._new_record(t0_s, generation)
             elif k < 0 and self._fill(t0_s, strain):  # a late block, back in its gap
                 self.counters["late_frames"] += 1
                 return self.poll()
             elif k < 0 and generation is None:  # taken for a restart
-                self._new_record(t0_s, self._gen + 1)
+                done = self._new_record(t0_s, self._gen + 1)
             elif k < 0 or k > self.buffer_s * self.fs:  # the clock jumped back or far on
                 self.counters["clock_resets"] += 1
+                done = self._end_event()
                 self._cut(t0_s)
                 self._clear_passages()  # of a crossing the record lost
                 self._reset_record()
@@ -415,7 +444,7 @@ class OnlineAssessor:
                 self._n += k
         self._chunks.append(strain)
         self._n += strain.shape[0]
-        return self.poll()
+        return done + self.poll()
 
     def _implausible(self, strain: np.ndarray, t0_s: float) -> np.ndarray:
         """Samples beyond the gauge's own range (:data:`GAUGE_RANGE`; inf too), or further
@@ -452,9 +481,10 @@ class OnlineAssessor:
         self.counters["late_axles"] += pending
         self._cut_at = float(t0_s) if pending else None
 
-    def _new_record(self, t0_s: float, generation: int) -> None:
+    def _new_record(self, t0_s: float, generation: int) -> list[CrossingResult]:
         """A restarted sensor: the old run's record is kept aside, for passages of it that
-        come after the new run's first frame (the streams need not keep their order)."""
+        come after the new run's first frame (the streams need not keep their order); what
+        is complete of it is assessed now (its record is)."""
         self.counters["restarts"] += 1
         old = object.__new__(OnlineAssessor)
         old.__dict__.update(self.__dict__)  # shares the counters and the results
@@ -463,6 +493,22 @@ class OnlineAssessor:
         self._reset_record()
         self._switch(generation)
         self._t0 = float(t0_s)
+        return old.finish(passages_done=False)
+
+    def _end_event(self) -> list[CrossingResult]:
+        """The record breaks (a clock jump): the event being gathered is assessed now, or,
+        if a vehicle still pending would have joined it, not at all (``cut_by_clock``)."""
+        if not self._event:
+            return []
+        ev_open = self._event_end + EVENT_GAP_S
+        if any(ent and min(ent) < ev_open for ent in (self._entries, self._entries_b)):
+            ev, self._event = self._event, []
+            for m in ev:
+                self._not_assessed("cut_by_clock", "the record broke while a vehicle on "
+                                   "the span with it was still pending", "detectors",
+                                   m.entries, m.exits)
+            return []
+        return self._close_event()
 
     def _fill(self, t0_s: float, strain: np.ndarray) -> bool:
         """Put a block that came late into the gap left for it (all-missing samples still
@@ -573,92 +619,122 @@ class OnlineAssessor:
             r = self._next_detected() if self.detectors else self._next_from_strain()
             if r is None:
                 return out
-            out.append(r)
+            out.extend(r)
 
     def _record_start(self) -> float:
         return -math.inf if self._t0 is None else self._t0 + self._front / self.fs
 
-    def _next_detected(self) -> CrossingResult | None:
+    def _next_detected(self) -> list[CrossingResult] | None:
+        """The next event's results once it is complete (None: nothing more to do now).
+
+        Vehicles are decided in order of their first entry, either lane (the other lane's
+        wait their turn: results come in order of entry); a decided vehicle joins the event
+        being gathered if it enters before the event's last vehicle has left the span (or
+        within ``EVENT_GAP_S`` of it); the event closes when the record has gone that far
+        past its end with no vehicle joining, and is assessed as one (:meth:`_close_event`).
+        """
         while True:
-            # the vehicle of either lane whose first axle entered first, once it is decided
-            # (the other lane's vehicles wait their turn: results come in order of entry)
             first = None
             for lane in ("forward", "backward"):
-                ent, ext = self._lane(lane)
+                ent, _ = self._lane(lane)
                 if ent and (first is None or min(ent) < first[0]):
                     first = (min(ent), lane)
-            if first is None:
+            ev_open = self._event_end + EVENT_GAP_S
+            if first is not None and (not self._event or first[0] < ev_open):
+                if not self._decide(first[1]):
+                    return None  # its axles or its strain are still to come
+                continue
+            if not self._event:
                 return None
-            lane = first[1]
-            entries, exits = self._lane(lane)
-            v = first_vehicle(sorted(entries), sorted(exits), self.max_gap_s,
-                              self.end_s, self._final, self.transit,
-                              self.buffer_s - self.pre_s,
-                              self._final and self._passages_done)
-            if v is None:
-                return None
-            group, ext = v.entries, [x for x in v.exits if x is not None]
-            if not v.missing and not self._final and (
-                    self.end_s < ext[-1] + self.post_s
-                    or not self._settled(ext[-1] + self.post_s)):
-                return None  # its strain is not in, or a late frame may still fill a gap
-            for t in group:
-                entries.remove(t)
-            for t in ext:
-                exits.remove(t)
-            # whatever it turns out to be, it was on the span: until its last exit; with an
-            # exit missing, until its last axle's, from the transit time of the axles that
-            # have theirs (the slowest plausible transit when none has)
-            paired = [x - e for e, x in zip(group, v.exits, strict=True) if x is not None]
-            end = group[-1] + (max(paired) if paired else self.transit[1])
-            self._occupied.append((float(group[0]), float(max(end, ext[-1] if ext else end))))
-            # stale exits (before this vehicle's first entry) can never be matched
-            stale = [t for t in exits if t <= group[0]]
-            if stale:
-                self.counters["unmatched_exits"] += len(stale)
-                exits[:] = [t for t in exits if t > group[0]]
-            cut, self._cut_at = self._cut_at, None
-            if cut is not None and group[0] - cut < self.max_gap_s:  # the rest of a cut one
-                self.counters["late_axles"] += len(group) + len(ext)
-                self._not_assessed("cut_by_clock", f"{len(group)} axles after the break",
-                                   "detectors", group, ext)
-                continue
-            if group[0] < self._record_start():  # no strain of it: not a crossing to assess
-                self.counters["axles_outside_record"] += len(group) + len(ext)
-                continue
-            if v.missing:
-                self._not_assessed("missing_exit", f"{v.missing} of {len(group)} axles "
-                                   f"have no exit passage", "detectors", group, ext)
-                continue
-            span_s = (group[0] - self.pre_s, ext[-1] + self.post_s)
-            others = self._others_on_span(*span_s)
+            if not self._final and self.end_s < ev_open:
+                return None  # a vehicle may still join it
+            out = self._close_event()
+            if out:
+                return out
+
+    def _decide(self, lane: str) -> bool:
+        """Decide the first pending vehicle of ``lane`` (:func:`first_vehicle`) and add it
+        to the event, with the reason it cannot be assessed if there is one; False while it
+        is undecided or its strain is not all in."""
+        entries, exits = self._lane(lane)
+        v = first_vehicle(sorted(entries), sorted(exits), self.max_gap_s,
+                          self.end_s, self._final, self.transit,
+                          self.buffer_s - self.pre_s,
+                          self._final and self._passages_done)
+        if v is None:
+            return False
+        group, ext = v.entries, [x for x in v.exits if x is not None]
+        if not v.missing and not self._final and (
+                self.end_s < ext[-1] + self.post_s
+                or not self._settled(ext[-1] + self.post_s)):
+            return False  # its strain is not in, or a late frame may still fill a gap
+        for t in group:
+            entries.remove(t)
+        for t in ext:
+            exits.remove(t)
+        # stale exits (before this vehicle's first entry) can never be matched
+        stale = [t for t in exits if t <= group[0]]
+        if stale:
+            self.counters["unmatched_exits"] += len(stale)
+            exits[:] = [t for t in exits if t > group[0]]
+        cut, self._cut_at = self._cut_at, None
+        if cut is not None and group[0] - cut < self.max_gap_s:  # the rest of a cut one
+            self.counters["late_axles"] += len(group) + len(ext)
+            self._not_assessed("cut_by_clock", f"{len(group)} axles after the break",
+                               "detectors", group, ext)
+            return True
+        if group[0] < self._record_start():  # no strain of it: not a crossing to assess
+            self.counters["axles_outside_record"] += len(group) + len(ext)
+            return True
+        # whatever it turns out to be, it was on the span: until its last exit; with an
+        # exit missing, until its last axle's, from the transit time of the axles that
+        # have theirs (the slowest plausible transit when none has)
+        paired = [x - e for e, x in zip(group, v.exits, strict=True) if x is not None]
+        end = max(group[-1] + (max(paired) if paired else self.transit[1]),
+                  ext[-1] if ext else -math.inf)
+        m = _Member(list(group), ext, lane, float(end))
+        if v.missing:
+            m.reason, m.detail = "missing_exit", (f"{v.missing} of {len(group)} axles have "
+                                                  "no exit passage")
+        else:
             why = self._not_one_vehicle(group, ext)
             if why:
-                self._not_assessed("vehicles_not_separable", why, "detectors", group, ext)
-                continue
-            if others:
-                self._not_assessed(
-                    "multiple_presence", f"{len(others)} other vehicle(s) on the span "
-                    + ", ".join(f"{a:.2f}-{b:.2f} s" for a, b in others) + f" while this one "
-                    f"({lane}) was, {group[0]:.2f}-{ext[-1]:.2f} s (with its quiet second "
-                    f"before)", "detectors", group, ext)
-                continue
-            r = self._assess(np.array(group), np.array(ext), "detectors", lane)
-            if r is not None:
-                return r
+                m.reason, m.detail = "vehicles_not_separable", why
+        self._event.append(m)
+        self._event_end = max(self._event_end, m.end)
+        return True
 
-    def _others_on_span(self, t0: float, t1: float) -> list[tuple[float, float]]:
-        """The other vehicles on the span at some time in [t0, t1], s: those decided before
-        (their first entry to last exit) and those still pending in either lane (from their
-        first entry, their exits maybe still to come)."""
-        eps = _OVERLAP_TOL_S  # a vehicle leaving exactly as the window opens is not on it
-        out = [(a, b) for a, b in list(self._occupied)[:-1]  # (the last is this one)
-               if a < t1 - eps and b > t0 + eps]
-        for lane in ("forward", "backward"):
-            ent, ext = self._lane(lane)
-            if ent and min(ent) < t1 - eps:
-                out.append((min(ent), max(ext) if ext else math.inf))
-        return out
+    def _close_event(self) -> list[CrossingResult]:
+        """Assess the gathered event: all its vehicles jointly, or, if one of them cannot
+        be assessed or it has more than ``MAX_EVENT_AXLES`` axles, none (each counted with
+        its reason, the others as ``multiple_presence``)."""
+        ev, self._event = self._event, []
+        end, self._event_end = self._event_end, -math.inf
+        try:
+            return self._judge_event(ev)
+        finally:
+            self._last_event_end = end  # (after: the window of this one starts before it)
+
+    def _judge_event(self, ev: list[_Member]) -> list[CrossingResult]:
+        if not ev:
+            return []
+        bad = [m for m in ev if m.reason]
+        n_axles = sum(len(m.entries) for m in ev)
+        span = f"{min(m.entries[0] for m in ev):.2f}-{max(m.end for m in ev):.2f} s"
+        if bad or n_axles > MAX_EVENT_AXLES:
+            why = ("; ".join(f"{m.lane} vehicle at {m.entries[0]:.2f} s {m.reason}"
+                             for m in bad) if bad else
+                   f"{n_axles} axles in all, at most {MAX_EVENT_AXLES}")
+            for m in ev:
+                if m.reason:
+                    self._not_assessed(m.reason, m.detail, "detectors", m.entries, m.exits)
+                else:
+                    self._not_assessed(
+                        "multiple_presence", f"one of {len(ev)} vehicles on the span "
+                        f"together, {span} ({why})", "detectors", m.entries, m.exits)
+            return []
+        return self._assess([(np.array(m.entries), np.array(m.exits), m.lane) for m in ev],
+                            "detectors")
 
     def _not_one_vehicle(self, entries, exits) -> str:
         """Why these passages cannot be one vehicle (:data:`MAX_VEHICLE_AXLES`,
@@ -716,7 +792,7 @@ class OnlineAssessor:
         self._offset = off
         return off
 
-    def _next_from_strain(self) -> CrossingResult | None:
+    def _next_from_strain(self) -> list[CrossingResult] | None:
         if self.end_s < self._scanned_until + 0.5 and not self._final:  # twice a second
             return None
         self._scanned_until = self.end_s
@@ -769,8 +845,8 @@ class OnlineAssessor:
                 self._not_assessed("no_axles_found", f"event from {ev[0]:.1f} s",
                                    "strain", none, none)
                 continue
-            r = self._assess(f.entry_s, f.exit_s, "strain")
-            if r is not None:
+            r = self._assess([(f.entry_s, f.exit_s, "forward")], "strain")
+            if r:
                 return r
         return None
 
@@ -782,19 +858,18 @@ class OnlineAssessor:
         self.counters["spike_samples"] += int(bad.sum())
         return np.where(bad, np.nan, y)
 
-    def _window_faults(self, y: np.ndarray) -> dict[int, str]:
+    def _window_faults(self, y: np.ndarray, quiet_s: float) -> dict[int, str]:
         """The gauges whose record in the window fails a test of
-        :func:`~assess.estimation.gauge_checks.window_fault`, with why."""
-        faults = window_faults(y, self.fs, self.pre_s, self.noise_sd, self.strain_range,
+        :func:`~assess.estimation.gauge_checks.window_fault`, with why; its first
+        ``quiet_s`` seconds are the quiet record before the first axle enters."""
+        faults = window_faults(y, self.fs, quiet_s, self.noise_sd, self.strain_range,
                                self._rate)
         return {j: why for j, why in enumerate(faults) if why is not None}
 
-    def _too_few(self, excluded: dict[int, str], how, entry_s, exit_s) -> None:
-        self._count_excluded(excluded)
+    def _too_few_text(self, excluded: dict[int, str]) -> str:
         names = ", ".join(f"{self.gauge_names[j]} {why}" for j, why in sorted(excluded.items()))
-        self._not_assessed("too_few_gauges", f"{self.n_gauges - len(excluded)} of "
-                           f"{self.n_gauges} gauges good, {self.min_gauges} needed; set "
-                           f"aside: {names}", how, entry_s, exit_s)
+        return (f"{self.n_gauges - len(excluded)} of {self.n_gauges} gauges good, "
+                f"{self.min_gauges} needed; set aside: {names}")
 
     def _count_excluded(self, excluded: dict[int, str]) -> None:
         self._excluded_now = dict(excluded)
@@ -802,12 +877,19 @@ class OnlineAssessor:
         for why in excluded.values():
             self.counters[f"gauge_{why}"] += 1
 
-    def _assess(self, entry_s, exit_s, how, lane: str = "forward") -> CrossingResult | None:
-        t, y = self._window(entry_s[0] - self.pre_s, exit_s[-1] + self.post_s)
-        self._zero_steps(t, y, float(entry_s[0]))
+    def _assess(self, vehicles, how) -> list[CrossingResult]:
+        """Assess one event: ``vehicles`` [(entry_s, exit_s, lane)] on the span together
+        (:func:`~assess.estimation.crossing.estimate_event`), on the record from
+        ``pre_s`` before the first entry (but not before the previous event left the
+        span: the quiet record the zero is taken from) to ``post_s`` after the last exit;
+        one result per vehicle, or none (counted, with the reason)."""
+        t_in = min(float(e[0]) for e, _, _ in vehicles)
+        t_out = max(float(x[-1]) for _, x, _ in vehicles)
+        t, y = self._window(max(t_in - self.pre_s, self._last_event_end), t_out + self.post_s)
+        self._zero_steps(t, y, t_in)
         # the window's own tests (on the record as it came: a noise burst is noisy, not
         # spikes), then the gauges carried over as misfits (re-checked below)
-        excluded = self._window_faults(y)
+        excluded = self._window_faults(y, t_in - float(t[0]) if t.size else 0.0)
         y = self._despiked(y)
         for j in sorted(self._misfit):
             excluded.setdefault(j, "misfit")
@@ -816,11 +898,17 @@ class OnlineAssessor:
             for j in self._misfit:  # too few without them: judged afresh by the fit
                 del excluded[j]
             self._misfit = set()
+
+        def fail(reason: str, detail: str) -> list[CrossingResult]:
+            for e, x, _ in vehicles:
+                self._not_assessed(reason, detail, how, e, x)
+            return []
+
         if self.n_gauges - len(excluded) < self.min_gauges:
-            self._too_few(excluded, how, entry_s, exit_s)
-            return None
+            self._count_excluded(excluded)
+            return fail("too_few_gauges", self._too_few_text(excluded))
         try:
-            e = self._estimate(t, y, excluded, entry_s, exit_s, lane)
+            e = self._estimate(t, y, excluded, vehicles)
             while True:  # the worst misfit out, estimated again (none on clean data)
                 used = np.array([j not in excluded for j in range(self.n_gauges)])
                 score = misfit_score(
@@ -833,18 +921,17 @@ class OnlineAssessor:
                 excluded[w] = "misfit"
                 if int(used.sum()) - 1 < self.min_gauges:
                     # not carried on: no fit of the others would ever re-check it
-                    self._too_few(excluded, how, entry_s, exit_s)
-                    return None
+                    self._count_excluded(excluded)
+                    return fail("too_few_gauges", self._too_few_text(excluded))
                 self._misfit.add(w)
-                e = self._estimate(t, y, excluded, entry_s, exit_s, lane)
+                e = self._estimate(t, y, excluded, vehicles)
         except (ValueError, np.linalg.LinAlgError) as exc:
-            self._not_assessed("estimate_failed", str(exc), how, entry_s, exit_s)
-            return None
+            return fail("estimate_failed", str(exc))
         # a gauge set aside for misfit in an earlier crossing, against the others' fit:
         # back once it fits again (it stays out of this crossing's estimate)
         # (its column was missing: the fit holds no zero of it, so it is zeroed on its own
         # quiet record first)
-        pre = t < entry_s[0]
+        pre = t < t_in
         for j in sorted(self._misfit):
             q = y[pre, j]
             z = float(np.nanmean(q)) if np.isfinite(q).any() else 0.0
@@ -860,16 +947,31 @@ class OnlineAssessor:
                           {self.gauge_names[j]: excluded[j] for j in sorted(excluded)},
                           health, bool(health > MODEL_MISFIT_HEALTH))
         k = self.counters["crossings"]
-        self.counters["crossings"] += 1
-        self.history.append((e.fdaf, e.safety_coefficient))
-        fdaf, safety = np.array(self.history).T
+        self.counters["crossings"] += len(vehicles)
+        self.counters["events"] += 1
+        self.history.append((e.fdaf, e.safety_coefficient, len(vehicles)))
+        ch = self._characteristic(k)
+        return [CrossingResult(self.crossing_base + k + j, how, np.asarray(en), np.asarray(ex),
+                               e.for_vehicle(j), ch, quality, self.crossing_base + k)
+                for j, (en, ex, _) in enumerate(vehicles)]
+
+    def _characteristic(self, seed: int) -> dict[str, Characteristic]:
+        """The characteristic values (:func:`characteristic_values`) of FDAF and FDAF/DAF
+        over the events in :attr:`history`: all of them (``fdaf.q95``, ...), and the
+        single-vehicle and multiple-presence events apart (``single.fdaf.q95``,
+        ``multiple.fdaf.q95``, ...)."""
+        h = np.array(self.history, float)
         ch = {}
-        for name, vals in (("fdaf", fdaf), ("safety", safety)):
-            for stat, c in characteristic_values(vals, resamples=500,
-                                                 rng=np.random.default_rng(k)).items():
-                ch[f"{name}.{stat}"] = c
-        return CrossingResult(self.crossing_base + k, how, np.asarray(entry_s),
-                              np.asarray(exit_s), e, ch, quality)
+        for prefix, sel in (("", slice(None)), ("single.", h[:, 2] == 1),
+                            ("multiple.", h[:, 2] > 1)):
+            for col, name in ((0, "fdaf"), (1, "safety")):
+                vals = h[sel, col]
+                if prefix and vals.size == 0:
+                    continue
+                for stat, c in characteristic_values(vals, resamples=500,
+                                                     rng=np.random.default_rng(seed)).items():
+                    ch[f"{prefix}{name}.{stat}"] = c
+        return ch
 
     def _zero_steps(self, t, y, t_entry: float) -> None:
         """Count gauges whose zero (the median of the quiet record before ``t_entry``) moved
@@ -895,21 +997,9 @@ class OnlineAssessor:
         step = ok & (dev > max(_ZERO_STEP_SD * sd, _ZERO_STEP_MIN * self.noise_sd))
         self.counters["zero_steps"] += int(step.sum())
 
-    def _estimate(self, t, y, excluded, entry_s, exit_s,
-                  lane: str = "forward") -> CrossingEstimate:
-        """The estimate with the ``excluded`` gauges' columns missing (all NaN). A vehicle of
-        the backward lane is the forward crossing of the bridge seen from its other end: the
-        model with every gauge at L - x, its answer mirrored back
-        (:func:`assess.estimation.crossing.mirrored`)."""
+    def _estimate(self, t, y, excluded, vehicles) -> CrossingEstimate:
+        """The event's estimate with the ``excluded`` gauges' columns missing (all NaN)."""
         if excluded:
             y = y.copy()
             y[:, sorted(excluded)] = np.nan
-        if lane == "forward":
-            return estimate_crossing(self.model, t, y, entry_s, exit_s, self.noise_sd,
-                                     decimate=_DECIMATE)
-        if self._mirror is None:
-            L = self.model.beam.span
-            self._mirror = dataclasses.replace(
-                self.model, gauge_x=tuple(L - float(x) for x in self.model.gauge_x))
-        return mirrored(estimate_crossing(self._mirror, t, y, entry_s, exit_s, self.noise_sd,
-                                          decimate=_DECIMATE), self.model.beam.span)
+        return estimate_event(self.model, t, y, vehicles, self.noise_sd, decimate=_DECIMATE)

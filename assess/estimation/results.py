@@ -7,7 +7,12 @@ converted through :mod:`assess.units` only (km/h, kN, kN m at this interface, SI
 A *result* here is anything with ``crossing``, ``detection``, ``entry_s``, ``exit_s`` and an
 ``estimate`` (:class:`assess.estimation.CrossingEstimate`), such as
 :class:`assess.estimation.online.CrossingResult`. A *truth* is the simulation's record of
-the same crossing (``gvw_N``, ``daf``, ``fdaf``, ``cop_m``, ``safety_coefficient``).
+the same crossing (``gvw_N``, and its load event's ``event_daf``, ``event_fdaf``,
+``event_cop_m``, ``event_safety_coefficient``).
+
+An event of several vehicles on the span together is reported vehicle by vehicle: each
+row and line has the event's factors and the vehicle's own speed, axles and weight, and the
+``event`` (the number of its first crossing) and ``event_vehicles`` columns tie them.
 
 Every result's numbers go out with its quality (:class:`assess.estimation.quality.Quality`):
 the row's last five columns, the line's closing ``[...]`` when something is flagged (a gauge
@@ -30,7 +35,7 @@ _Z95_PRINTED = 1.96
 RESULT_FIELDS = ("crossing", "detection", "lane", "t_first_entry_s", "t_last_exit_s", "speed_kmh",
                  "axles", "gvw_kN", "gvw_sd_kN", "daf", "daf_sd", "fdaf", "fdaf_sd", "cop_m",
                  "cop_low_m", "cop_high_m", "safety_coefficient", "safety_sd",
-                 "static_cop_m", "max_total_kNm", "force_sd_kN")
+                 "static_cop_m", "max_total_kNm", "force_sd_kN", "event", "event_vehicles")
 # the quality of the numbers before them (quality_row); the last columns of every row
 QUALITY_FIELDS = ("gauges_used", "gauges_excluded", "residual_health", "model_misfit",
                   "quality")
@@ -91,7 +96,8 @@ def result_row(r) -> dict:
             "cop_m": e.cop, "cop_low_m": e.cop_interval[0], "cop_high_m": e.cop_interval[1],
             "safety_coefficient": e.safety_coefficient, "safety_sd": e.safety_sd,
             "static_cop_m": e.static_cop, "max_total_kNm": e.max_total / KN,
-            "force_sd_kN": e.force_sd / KN, **quality_row(r.quality)}
+            "force_sd_kN": e.force_sd / KN, "event": r.event,
+            "event_vehicles": e.event_vehicles, **quality_row(r.quality)}
 
 
 def result_line(r) -> str:
@@ -106,15 +112,19 @@ def result_line(r) -> str:
     -------
     str
         Crossing number, speed, gross weight, DAF, FDAF with its 95 % half-width, COP and
-        FDAF/DAF; then, when its quality is flagged, what is (:func:`quality_flag`).
+        FDAF/DAF (its event's: of every vehicle on the span together); the event and its
+        number of vehicles when it had more than one; then, when its quality is flagged,
+        what is (:func:`quality_flag`).
     """
     e = r.estimate
     flag = quality_flag(r.quality)
     lane = " backward" if e.lane == "backward" else ""
+    together = (f"  (event {r.event}: {e.event_vehicles} vehicles)"
+                if e.event_vehicles > 1 else "")
     return (f"crossing {r.crossing:3d}{lane}  {ms_to_kmh(e.speed):5.1f} km/h  "
             f"GVW {e.gross_weight / KN:6.1f} kN  DAF {e.daf:.4f}  FDAF {e.fdaf:.4f} "
             f"+- {_Z95_PRINTED * e.fdaf_sd:.4f}  COP {e.cop:5.2f} m  "
-            f"FDAF/DAF {e.safety_coefficient:.4f}" + (f"  {flag}" if flag else ""))
+            f"FDAF/DAF {e.safety_coefficient:.4f}" + together + (f"  {flag}" if flag else ""))
 
 
 def paired_line(r, truth, fdaf_in: bool) -> str:
@@ -126,7 +136,8 @@ def paired_line(r, truth, fdaf_in: bool) -> str:
     r : CrossingResult
         An assessed crossing (module docstring).
     truth : Truth
-        The simulation's record of the same crossing (module docstring).
+        The simulation's record of the same crossing (module docstring); its load event's
+        factors (``event_daf``, ...) are the ones compared.
     fdaf_in : bool
         Whether the estimate's 95 % FDAF interval holds the true FDAF.
 
@@ -138,9 +149,9 @@ def paired_line(r, truth, fdaf_in: bool) -> str:
     e, tr = r.estimate, truth
     return (f"{r.crossing:3d} {ms_to_kmh(e.speed):5.1f} "
             f"{e.gross_weight / KN:6.1f}/{tr.gvw_N / KN:6.1f} "
-            f"{e.daf:6.4f}/{tr.daf:6.4f} {e.fdaf:6.4f}/{tr.fdaf:6.4f} "
-            f"{e.cop:5.2f}/{tr.cop_m:5.2f} "
-            f"{e.safety_coefficient:7.4f}/{tr.safety_coefficient:7.4f} "
+            f"{e.daf:6.4f}/{tr.event_daf:6.4f} {e.fdaf:6.4f}/{tr.event_fdaf:6.4f} "
+            f"{e.cop:5.2f}/{tr.event_cop_m:5.2f} "
+            f"{e.safety_coefficient:7.4f}/{tr.event_safety_coefficient:7.4f} "
             f"{'yes' if fdaf_in else 'no':>8}  {quality_flag(r.quality) or 'ok'}")
 
 

@@ -53,11 +53,16 @@ from assess.model.reference import integrate_reference
 from assess.model.settings import DEFAULT_SETTINGS, Settings, check_time_step
 from assess.model.vehicle import combine_systems
 
-__all__ = ["DIRECTIONS", "MAX_ACCEL", "MAX_EVENT_VEHICLES", "Event", "EventVehicle", "Passage",
-           "VehicleMetrics", "event_bytes", "lane_extent", "simulate_event", "static_field_maximum",
+__all__ = ["DIRECTIONS", "EVENT_GAP_S", "MAX_ACCEL", "MAX_EVENT_VEHICLES", "Event",
+           "EventVehicle", "Passage", "VehicleMetrics", "event_bytes", "lane_extent",
+           "load_events", "passage_metrics", "simulate_event", "static_field_maximum",
            "vehicle_metrics"]
 
 DIRECTIONS = ("forward", "backward")
+# vehicles whose times on the span (first axle in to last axle out) overlap, or come within
+# this of each other, are one load event (docs/MODEL.md, "Events"): what a monitoring
+# system assesses together (its quiet record before the event is then at least this long)
+EVENT_GAP_S = 0.1
 MAX_EVENT_VEHICLES = 40  # a loaded two-lane span of 200 m holds about that many
 MAX_ACCEL = 8.0  # m/s^2: beyond the hardest braking of a road vehicle (about 0.8 g)
 
@@ -383,37 +388,66 @@ def static_field_maximum(crossing: Crossing, rows: slice | None = None):
     return best, float(xs[g]), mid
 
 
-def vehicle_metrics(crossing: Crossing) -> list[VehicleMetrics]:
-    """Each vehicle's own passage of an event (module docstring), in the event's order."""
+def load_events(passages, gap: float = EVENT_GAP_S) -> list[list[int]]:
+    """The load events of an event's passages: runs of vehicles whose times on the span
+    (first axle in to last axle out) overlap or come within ``gap`` s of each other (the
+    vehicles a monitoring system assesses together), each as the indices of its passages
+    in order of entry."""
+    order = sorted(range(len(passages)), key=lambda k: passages[k].enters)
+    out: list[list[int]] = []
+    end = -math.inf
+    for k in order:
+        p = passages[k]
+        if out and p.enters < end + gap:
+            out[-1].append(k)
+        else:
+            out.append([k])
+        end = max(end if len(out[-1]) > 1 else -math.inf, p.leaves)
+    return out
+
+
+def passage_metrics(crossing: Crossing, members) -> VehicleMetrics:
+    """The factors of the passages ``members`` (indices into ``crossing.passages``) over
+    their time on the span together, from the first one's entry to the last one's exit:
+    DAF, FDAF and COP against the static moment of every vehicle on the span meanwhile.
+    Of one passage, that vehicle's own (module docstring); of a load event
+    (:func:`load_events`), the event's. The label, name, lane and speed are the first
+    member's, the weight and static mid-span maximum alone those of all members."""
     beam, s = crossing.beam, crossing.settings
     xs = section_grid(beam.span, s.section_spacing)
     kappa = inertial_coefficients(beam.mass_per_length, beam.span, crossing.system.modes)
     X = crossing.axle_positions()
     F = crossing.tyre_forces
     P = crossing.system.vehicle.static_loads
-    out = []
-    for p in crossing.passages:
-        a, b = p.axles
-        n0 = max(0, int(math.floor((p.enters - crossing.t0) / s.dt)))
-        n1 = min(X.shape[0] - 1, int(math.ceil((p.leaves - crossing.t0) / s.dt)))
-        rows = slice(n0, n1 + 1)
-        best, g, _, mid, _ = field_maximum(xs, beam.span, kappa, X[rows], s.dt, F[rows],
-                                           crossing.modal_load[rows])
-        st_max, st_cop, ref = static_field_maximum(crossing, rows)
-        others = np.ones(X.shape[1], bool)
-        others[a:b] = False
-        Xo = X[rows][:, others]
-        alone = not np.any((Xo >= 0.0) & (Xo <= beam.span))
-        own = np.zeros(X.shape[1], bool)
-        own[a:b] = True
-        on = (X[rows][:, own] >= 0.0) & (X[rows][:, own] <= beam.span)
-        ratio = F[rows][:, own] / P[own]
+    ps = [crossing.passages[k] for k in members]
+    enters, leaves = min(p.enters for p in ps), max(p.leaves for p in ps)
+    n0 = max(0, int(math.floor((enters - crossing.t0) / s.dt)))
+    n1 = min(X.shape[0] - 1, int(math.ceil((leaves - crossing.t0) / s.dt)))
+    rows = slice(n0, n1 + 1)
+    best, g, _, mid, _ = field_maximum(xs, beam.span, kappa, X[rows], s.dt, F[rows],
+                                       crossing.modal_load[rows])
+    st_max, st_cop, ref = static_field_maximum(crossing, rows)
+    own = np.zeros(X.shape[1], bool)
+    for p in ps:
+        own[p.axles[0]:p.axles[1]] = True
+    Xo = X[rows][:, ~own]
+    alone = not np.any((Xo >= 0.0) & (Xo <= beam.span))
+    on = (X[rows][:, own] >= 0.0) & (X[rows][:, own] <= beam.span)
+    ratio = F[rows][:, own] / P[own]
+    if len(ps) == 1:  # its own static mid-span maximum, the vehicle alone
+        a, b = ps[0].axles
         env, _ = static_envelope(xs, P[a:b], crossing.system.vehicle.axle_offsets[a:b],
                                  beam.span)
-        out.append(VehicleMetrics(
-            p.label, p.name, p.direction, p.speed, p.gross_weight, p.enters, p.leaves, alone,
-            mid / ref, best / ref, float(xs[g]), ref, float(env[(len(xs) - 1) // 2]),
-            float(st_max), float(st_cop), mid, best,
-            float(ratio[on].max()) if on.any() else 1.0))
-    return out
+        ref_alone = float(env[(len(xs) - 1) // 2])
+    else:
+        ref_alone = ref
+    p = ps[0]
+    return VehicleMetrics(
+        p.label, p.name, p.direction, p.speed, float(sum(q.gross_weight for q in ps)),
+        enters, leaves, alone, mid / ref, best / ref, float(xs[g]), ref, ref_alone,
+        float(st_max), float(st_cop), mid, best, float(ratio[on].max()) if on.any() else 1.0)
 
+
+def vehicle_metrics(crossing: Crossing) -> list[VehicleMetrics]:
+    """Each vehicle's own passage of an event (module docstring), in the event's order."""
+    return [passage_metrics(crossing, [k]) for k in range(len(crossing.passages))]

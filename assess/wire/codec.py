@@ -15,14 +15,17 @@ Messages
 StrainFrame   a block of samples x gauges from one bridge, row-major, float32
 AxleEvent     one axle passing one detector
 Truth         simulated ground truth of one crossing (only from simulated bridges): one
-              vehicle's, with the factors of its event (the vehicles on the span together)
+              vehicle's, with its own passage's factors, then its load event's (the
+              vehicles on the span together: event_*)
 Status        health and counters of a process
 BridgeMeta    the bridge, the gauge layout and the units (answered by the meta queryable)
 Assessment    one crossing's estimates with their standard deviations, and the running
               characteristic values over the crossings so far (from the assessment node);
               then its quality: the gauges used, those set aside with why (two lists of
               one length), the residual health and the model-misfit flag; the vehicle's
-              lane (forward: x = 0 to L, backward)
+              lane (forward: x = 0 to L, backward); its event (the number of the event's
+              first crossing) and how many vehicles the event had. One message per vehicle:
+              the event's factors, the vehicle's speed, axles and weight
 Temperature   one reading of a temperature sensor at the bridge, °C
 """
 
@@ -68,7 +71,10 @@ _MESSAGES = {
               ("uplift_steps", "u32", False), ("gauge_zero_ue", "f64", True),
               ("gauge_faults", "str", True), ("event", "u64", False), ("lane", "str", False),
               ("event_vehicles", "u32", False), ("event_crossings", "u64", True),
-              ("alone", "bool", False)],
+              ("alone", "bool", False), ("event_daf", "f64", False),
+              ("event_fdaf", "f64", False), ("event_cop_m", "f64", False),
+              ("event_safety_coefficient", "f64", False),
+              ("event_static_max_mid_Nm", "f64", False), ("event_max_total_Nm", "f64", False)],
     "Status": [("version", "u32", False), ("bridge", "str", False), ("t_ns", "i64", False),
                ("process", "str", False), ("state", "str", False), ("counter_names", "str", True),
                ("counter_values", "u64", True)],
@@ -99,7 +105,8 @@ _MESSAGES = {
                    ("characteristic_high", "f64", True),
                    ("gauges_used", "str", True), ("excluded_gauges", "str", True),
                    ("excluded_reasons", "str", True), ("residual_health", "f64", False),
-                   ("model_misfit", "bool", False), ("lane", "str", False)],
+                   ("model_misfit", "bool", False), ("lane", "str", False),
+                   ("event", "u64", False), ("event_vehicles", "u32", False)],
     "Temperature": [("version", "u32", False), ("bridge", "str", False), ("seq", "u64", False),
                     ("t_ns", "i64", False), ("sensor", "str", False),
                     ("celsius", "f64", False)],

@@ -1,5 +1,6 @@
-"""Vehicles that follow and meet on the span: the running assessment flags what a
-one-vehicle model would answer wrongly, and assesses a lone vehicle of either lane.
+"""Vehicles that follow and meet on the span: the running assessment estimates them
+together as one event, flags what it cannot tell apart, and assesses a lone vehicle of
+either lane.
 
 The records are made here from events of two trucks (assess.model.event): the strain at the
 gauges (Eqs. 14-16 over the gauges' depth), 1 microstrain of noise, two quiet seconds before
@@ -11,6 +12,7 @@ import pytest
 
 from assess.estimation import EstimatorModel
 from assess.estimation.online import LANE_DETECTORS, OnlineAssessor
+from assess.io.config import load_vehicle
 from assess.model import ArticulatedTruck, beam_preset
 from assess.model.beam import mode_shapes
 from assess.model.event import Event, EventVehicle, simulate_event
@@ -71,21 +73,58 @@ def _reasons(a):
     return [n.reason for n in a.not_assessed]
 
 
-@pytest.mark.parametrize("kind, second", [
+LIGHT = load_vehicle("truck2")
+
+
+@pytest.mark.parametrize("kind, others", [
     # at 15 m/s the leader's last axle enters at 0.69 s and leaves at 2.35 s: the follower
     # enters at 1.89 s, 1.2 s after that last entry (a vehicle of its own for the grouping)
-    ("following", EventVehicle(TRUCK, 15.0, "forward", -28.3)),
-    ("meeting", EventVehicle(TRUCK, 13.0, "backward", -6.0)),
+    ("following", (EventVehicle(TRUCK, 15.0, "forward", -28.3),)),
+    ("meeting", (EventVehicle(TRUCK, 13.0, "backward", -6.0),)),
+    # a lighter truck following and a truck meeting both: three on the span together
+    ("three", (EventVehicle(LIGHT, 17.0, "forward", -30.0),
+               EventVehicle(TRUCK, 12.0, "backward", -10.0))),
 ])
-def test_two_trucks_on_the_span_are_flagged_not_answered(kind, second):
-    """The follower entering while the leader is on the span (or a truck meeting it):
-    neither is assessed, both are counted as multiple presence with the other's times."""
-    blocks, passages, _ = _record(Event((EventVehicle(TRUCK, 15.0), second)))
+def test_vehicles_on_the_span_together_are_estimated_jointly(kind, others):
+    """Following and meeting vehicles are one event, estimated with every axle on the span:
+    its DAF, FDAF and FDAF/DAF (against the static moment of all of them) hold the
+    simulation's event truth in their 95 % intervals, each vehicle's weight is within 3 %
+    of its own (the goal of docs/ACCURACY.md), every vehicle is reported once with the
+    event's factors and its own lane and speed (1e-6: the detectors' times are exact)."""
+    event = Event((EventVehicle(TRUCK, 15.0),) + others)
+    blocks, passages, truth = _record(event)
     a, results = _assess(blocks, passages)
-    assert results == [], [r.estimate.fdaf for r in results]
-    assert _reasons(a) == ["multiple_presence", "multiple_presence"], kind
-    assert a.counters["failed_multiple_presence"] == 2
-    assert "other vehicle(s) on the span" in a.not_assessed[0].detail
+    assert _reasons(a) == [] and len(results) == len(event.vehicles), kind
+    assert len({r.event for r in results}) == 1 and a.counters["events"] == 1
+    e = results[0].estimate
+    assert e.event_vehicles == len(event.vehicles)
+    for name, true in (("daf", truth.daf), ("fdaf", truth.fdaf),
+                       ("safety_coefficient", truth.safety_coefficient)):
+        lo, hi = e.interval(name)
+        assert lo <= true <= hi, (kind, name, getattr(e, name), true, lo, hi)
+    # results come in order of entry: each vehicle by its time at its entry support
+    first = [-v.front_axle / v.speed for v in event.vehicles]
+    for r, k in zip(results, np.argsort(first), strict=True):
+        v = event.vehicles[k]
+        w = v.vehicle.system().gross_weight
+        assert r.estimate.gross_weight == pytest.approx(w, rel=0.03), kind
+        assert r.estimate.lane == v.direction
+        assert r.estimate.speed == pytest.approx(v.speed, rel=1e-6)
+        assert r.estimate.fdaf == e.fdaf and r.event == results[0].crossing
+
+
+def test_an_event_with_a_vehicle_that_cannot_be_assessed_has_no_answer():
+    """A following pair the detectors cannot tell apart, met by a truck of the other lane:
+    the pair is reported as not separable, the truck meeting it as multiple presence
+    naming why - no numbers for any of them."""
+    blocks, passages, _ = _record(Event((EventVehicle(TRUCK, 25.0),
+                                         EventVehicle(TRUCK, 25.0, "forward", -17.9),
+                                         EventVehicle(TRUCK, 14.0, "backward", -12.0))))
+    a, results = _assess(blocks, passages)
+    assert results == []
+    assert sorted(_reasons(a)) == ["multiple_presence", "vehicles_not_separable"]
+    flagged = [n for n in a.not_assessed if n.reason == "multiple_presence"][0]
+    assert "vehicles_not_separable" in flagged.detail and "2 vehicles" in flagged.detail
 
 
 def test_axles_of_two_vehicles_the_detectors_cannot_tell_apart():
@@ -113,11 +152,11 @@ def test_far_apart_both_assessed():
         assert r.estimate.fdaf == pytest.approx(solo.fdaf, abs=0.03)
 
 
-def test_a_lone_truck_of_the_backward_lane_is_assessed_mirrored():
+def test_a_lone_truck_of_the_backward_lane_is_its_mirror_image():
     """A truck from x = L to 0, alone, is the forward crossing of the bridge seen from its
     other end: its estimate equals that of the forward truck with every gauge at L - x (the
-    same strain record, the same noise), its COP and sections mirrored back (1e-9: the same
-    arithmetic but the rounding of L - x)."""
+    same strain record, the same noise), its COP and sections mirrored (1e-7: the same
+    filter but for the signs of the even modes and the rounding of L - x)."""
     L = BEAM.span
     mirror = tuple(L - x for x in GAUGES.positions)
     bwd = Event((EventVehicle(TRUCK, 25.0, "backward", -3.0),))
@@ -128,10 +167,10 @@ def test_a_lone_truck_of_the_backward_lane_is_assessed_mirrored():
     e, f = results[0].estimate, same[0].estimate
     assert e.lane == "backward" and f.lane == "forward"
     for k in ("fdaf", "daf", "gross_weight", "fdaf_sd", "speed"):
-        assert getattr(e, k) == pytest.approx(getattr(f, k), rel=1e-9), k
-    assert e.cop == pytest.approx(L - f.cop, abs=1e-9)
-    assert e.cop_interval[0] == pytest.approx(L - f.cop_interval[1], abs=1e-9)
-    assert e.envelope == pytest.approx(f.envelope[::-1], rel=1e-9)
+        assert getattr(e, k) == pytest.approx(getattr(f, k), rel=1e-7), k
+    assert e.cop == pytest.approx(L - f.cop, abs=1e-7)
+    assert e.cop_interval[0] == pytest.approx(L - f.cop_interval[1], abs=1e-7)
+    assert e.envelope == pytest.approx(f.envelope[::-1], rel=1e-7, abs=1e-6)  # (N m)
     x = e.axle_positions([e.t_first_entry])[0]
     assert x[0] == pytest.approx(L) and np.all(x[1:] > L)
 

@@ -139,7 +139,7 @@ def test_passages_of_the_last_run_after_the_restart_still_count(stream):
 
 
 def test_memory_is_bounded_however_long_the_stream(stream):
-    """A window of 2 crossings: the assessor keeps the latest two (FDAF, FDAF/DAF) pairs
+    """A window of 2 events: the assessor keeps the latest two (FDAF, FDAF/DAF, vehicles)
     and no result, and the characteristic values are those of the latest two (the
     bootstrap's work per crossing stays bounded)."""
     b, g, events = stream
@@ -147,7 +147,7 @@ def test_memory_is_bounded_however_long_the_stream(stream):
                        window=2)
     res = _feed(a, events)
     assert len(res) == 3 and not hasattr(a, "results")
-    assert list(a.history) == [(r.estimate.fdaf, r.estimate.safety_coefficient)
+    assert list(a.history) == [(r.estimate.fdaf, r.estimate.safety_coefficient, 1)
                                for r in res[1:]]
     # an estimate holds its own arrays, not views that would keep the filter run alive
     e = res[0].estimate
