@@ -140,6 +140,7 @@ class AssessmentNode:
         self._dropped_reported = 0
         self.truths: deque = deque(maxlen=keep)
         self.results: deque[CrossingResult] = deque(maxlen=keep)
+        self.not_assessed: deque = deque(maxlen=keep)  # NotAssessed, each also an event line
         self.crossings = 0  # assessed so far
         self.unheard = 0  # assessments published while no subscriber matched
         self._heard = True
@@ -400,6 +401,9 @@ class AssessmentNode:
         self._tally, self._tally_from_ns = {}, None
 
     def _emit(self, results, rec, pub_a, t0) -> None:
+        for n in self.assessor.take_not_assessed():  # every vehicle accounted for
+            self.not_assessed.append(n)
+            self._event(to_ns(n.entry_s[0]) if n.entry_s.size else None, str(n), "WARN")
         for r in results:
             if pub_a is not None:  # live: the next number kept first (offline: a rerun of a
                 # recording numbers as the live node did)

@@ -1,17 +1,29 @@
 """Mixed traffic through the assessment: every vehicle accounted for, and how right the
-assessed ones are (not a test).
+events are (not a test).
 
-    python benchmarks/bench_traffic.py [--crossings 400] [--seed 5] [--flow 600]
-                                       [--following-share 0.2] [--json]
+    python benchmarks/bench_traffic.py [--case all|mixed,following,dense] [--roads A,B]
+                                       [--crossings 300] [--seed 11] [--json]
 
-Simulates a two-lane bridge (`spanwise sensors simulate --traffic mixed`: 25 m span, the
-default gauges and realistic measurement), assesses the recording offline (`spanwise assess`,
-the node's own path), and pairs each assessed crossing with the truth of the vehicle whose
-first axle entered then (within 0.05 s). It reports how many vehicles were assessed and how
-many were flagged (by reason), the assessed ones' |FDAF error| (median, p95, max), how often
-the stated 95 % interval held the truth, the trucks' (> 100 kN) gross-weight error (p95), and
-the assessed groups whose axles are not one vehicle's (passages of several vehicles assessed
-as one: the silent case docs/ASSESSMENT.md names).
+Each (case, road) simulates a two-lane bridge (`spanwise sensors simulate --traffic mixed`:
+25 m span, the default gauges and a detector pair per lane, realistic measurement, 1
+microstrain, both directions, a seed the estimator was not developed on) and assesses the
+recording offline (`spanwise assess`, the node's own path). Cases: ``mixed`` (600 vehicles an
+hour in each lane, 20 % following closely), ``following`` (600 an hour, 70 % following at
+0.5-2 s) and ``dense`` (1,500 an hour in each lane: many meetings).
+
+Every vehicle of the truth is paired with what the assessment reported for it: an assessed
+crossing (its lane, first entry within 0.05 s), a crossing not assessed (not_assessed.csv: a
+record of its lane whose passages span its entry) or nothing (lost). It reports per case and
+road:
+
+- vehicles in the truth, assessed, not assessed by reason, lost (the goal: none lost);
+- assessed crossings whose axles are not one vehicle's (a silent merge);
+- per kind of event (single-vehicle and multiple-presence events with a truck of over 100
+  kN; ``light``: events of light vehicles only, cars, whose FDAF is of no consequence), the
+  |error| of the event's FDAF (median, p95) and of FDAF/DAF (%, p95) against the truth of its
+  load event, the coverage of the stated 95 % intervals of FDAF and FDAF/DAF, and the events
+  whose vehicles the assessment grouped unlike the truth;
+- the trucks' (> 100 kN) gross-weight |error| (%, p95), per kind of event.
 """
 
 from __future__ import annotations
@@ -31,65 +43,140 @@ from assess.wire.streams import SCHEMAS, TRUTH
 from replay.readers import read_mcap
 
 EXE = str(Path(sys.executable).parent / "spanwise")
+CASES = {"mixed": (600.0, 0.2), "following": (600.0, 0.7), "dense": (1500.0, 0.2)}
+Z95 = 1.959964
+TRUCK_N = 100e3  # a truck: heavier than this (the library's cars weigh 14 kN)
+
+
+def run_case(case: str, road: str, crossings: int, seed: int) -> dict:
+    """Simulate and assess one case; the pairing's figures (module docstring)."""
+    flow, share = CASES[case]
+    with tempfile.TemporaryDirectory() as tmp:
+        run = Path(tmp) / "run.mcap"
+        subprocess.run([EXE, "sensors", "simulate", "--traffic", "mixed", "--crossings",
+                        str(crossings), "--seed", str(seed), "--flow", str(flow),
+                        "--following-share", str(share), "--road", road, "--out", str(run)],
+                       check=True, capture_output=True)
+        res = Path(tmp) / "res"
+        subprocess.run([EXE, "assess", str(run), "--out", str(res)], check=True,
+                       capture_output=True, text=True)
+        rows = list(csv.DictReader((res / "crossings.csv").open()))
+        flagged = list(csv.DictReader((res / "not_assessed.csv").open()))
+        truths = [decode(SCHEMAS[TRUTH], d) for st, d, _ in read_mcap(run).items
+                  if st == TRUTH]
+    return score(rows, flagged, truths) | {"case": case, "road": road, "flow_vph": flow,
+                                           "following_share": share, "seed": seed}
+
+
+def score(rows, flagged, truths) -> dict:
+    te = np.array([t.t_enter_ns for t in truths]) * 1e-9
+    lanes = np.array([t.lane for t in truths])
+    of_row: dict[int, int] = {}  # truth index -> assessed row index
+    merged = 0
+    for i, r in enumerate(rows):
+        d = np.where(lanes == r["lane"], np.abs(te - float(r["t_first_entry_s"])), np.inf)
+        k = int(np.argmin(d))
+        if d[k] > 0.05:
+            continue
+        of_row[k] = i
+        merged += int(r["axles"]) != len(truths[k].axle_loads_N)
+    reasons: dict[str, int] = {}
+    lost = 0
+    for k, t in enumerate(truths):
+        if k in of_row:
+            continue
+        hit = [f for f in flagged if f["lane"] == t.lane and f["t_first_entry_s"] != "nan"
+               and float(f["t_first_entry_s"]) - 0.05 <= te[k]
+               <= max(float(f["t_last_exit_s"]) if f["t_last_exit_s"] != "nan" else -1.0,
+                      float(f["t_first_entry_s"]) + 0.05)]
+        if hit:
+            reasons[hit[0]["reason"]] = reasons.get(hit[0]["reason"], 0) + 1
+        else:
+            lost += 1
+    # events: the assessed rows by event, each against its first vehicle's load-event truth
+    events: dict[str, list[int]] = {}
+    for k, i in of_row.items():
+        events.setdefault(rows[i]["event"], []).append(k)
+    kinds = {name: {"fdaf": [], "sc": [], "fdaf_in": [], "sc_in": [], "regrouped": 0,
+                    "gvw": []} for name in ("single", "multiple", "light")}
+    for ks in events.values():
+        ks.sort(key=lambda k: te[k])
+        r = rows[of_row[ks[0]]]
+        tr = truths[ks[0]]
+        truck = any(truths[k].gvw_N > TRUCK_N for k in ks)
+        kind = kinds[("multiple" if int(r["event_vehicles"]) > 1 else "single") if truck
+                     else "light"]
+        if sorted(int(truths[k].crossing) for k in ks) != sorted(tr.event_crossings) or len(
+                ks) != int(r["event_vehicles"]):
+            kind["regrouped"] += 1
+            continue
+        e, sd = float(r["fdaf"]), float(r["fdaf_sd"])
+        kind["fdaf"].append(abs(e - tr.event_fdaf))
+        kind["fdaf_in"].append(abs(e - tr.event_fdaf) <= Z95 * sd)
+        s, ssd = float(r["safety_coefficient"]), float(r["safety_sd"])
+        kind["sc"].append(100 * abs(s / tr.event_safety_coefficient - 1))
+        kind["sc_in"].append(abs(s - tr.event_safety_coefficient) <= Z95 * ssd)
+        for k in ks:
+            if truths[k].gvw_N > TRUCK_N:
+                kind["gvw"].append(100 * abs(float(rows[of_row[k]]["gvw_kN"]) * 1e3
+                                             / truths[k].gvw_N - 1))
+
+    def stats(v):
+        v = np.asarray(v, float)
+        return ({"n": int(v.size), "median": float(np.median(v)),
+                 "p95": float(np.quantile(v, 0.95)), "max": float(v.max())} if v.size else
+                {"n": 0})
+
+    return {
+        "vehicles": len(truths), "assessed": len(of_row), "not_assessed": reasons,
+        "lost": lost, "assessed_not_one_vehicle": merged,
+        **{f"{name}_events": {
+            "events": len(kd["fdaf"]), "regrouped": kd["regrouped"],
+            "fdaf_abs_error": stats(kd["fdaf"]), "safety_abs_error_pct": stats(kd["sc"]),
+            "fdaf_in_95": float(np.mean(kd["fdaf_in"])) if kd["fdaf_in"] else None,
+            "safety_in_95": float(np.mean(kd["sc_in"])) if kd["sc_in"] else None,
+            "truck_gvw_abs_error_pct": stats(kd["gvw"])} for name, kd in kinds.items()},
+    }
+
+
+def _line(o: dict) -> str:
+    def ev(d):
+        if not d["events"]:
+            return "-"
+        f, s, w = d["fdaf_abs_error"], d["safety_abs_error_pct"], d["truck_gvw_abs_error_pct"]
+        return (f"{d['events']} ev: FDAF p95 {f['p95']:.4f}, FDAF/DAF p95 {s['p95']:.2f} %, "
+                f"in 95 % {100 * d['fdaf_in_95']:.0f} %/{100 * d['safety_in_95']:.0f} %, "
+                f"GVW p95 {w.get('p95', float('nan')):.2f} %"
+                + (f", regrouped {d['regrouped']}" if d["regrouped"] else ""))
+    return (f"{o['case']:9s} {o['road']}  vehicles {o['vehicles']}: assessed {o['assessed']}, "
+            f"not assessed {sum(o['not_assessed'].values())} {o['not_assessed']}, lost "
+            f"{o['lost']}, merged {o['assessed_not_one_vehicle']}\n"
+            f"            single   {ev(o['single_events'])}\n"
+            f"            multiple {ev(o['multiple_events'])}\n"
+            f"            light    {ev(o['light_events'])}")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--crossings", type=int, default=400)
-    ap.add_argument("--seed", type=int, default=5)
-    ap.add_argument("--flow", type=float, default=600.0)
-    ap.add_argument("--following-share", type=float, default=0.2)
+    ap.add_argument("--case", default="all")
+    ap.add_argument("--roads", default="A,B")
+    ap.add_argument("--crossings", type=int, default=300)
+    ap.add_argument("--seed", type=int, default=11)
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args()
-    with tempfile.TemporaryDirectory() as tmp:
-        run = Path(tmp) / "run.mcap"
-        subprocess.run([EXE, "sensors", "simulate", "--traffic", "mixed", "--crossings",
-                        str(a.crossings), "--seed", str(a.seed), "--flow", str(a.flow),
-                        "--following-share", str(a.following_share), "--out", str(run)],
-                       check=True, capture_output=True)
-        res = Path(tmp) / "res"
-        p = subprocess.run([EXE, "assess", str(run), "--out", str(res)], check=True,
-                           capture_output=True, text=True)
-        # "not assessed: N × <why> (<reason>)", as the command prints its anomalies
-        flagged = {}
-        for line in p.stdout.splitlines():
-            if line.startswith("not assessed: "):
-                flagged[line.rsplit("(", 1)[1].rstrip(")")] = int(line.split()[2])
-        rows = list(csv.DictReader((res / "crossings.csv").open()))
-        truths = [decode(SCHEMAS[TRUTH], d) for st, d, _ in read_mcap(run).items
-                  if st == TRUTH]
-    te = np.array([t.t_enter_ns for t in truths]) * 1e-9
-    err, inside, gvw, merged = [], 0, [], 0
-    for r in rows:
-        k = int(np.argmin(np.abs(te - float(r["t_first_entry_s"]))))
-        tr = truths[k]
-        if abs(te[k] - float(r["t_first_entry_s"])) > 0.05:
-            continue
-        if int(r["axles"]) != len(tr.axle_loads_N):
-            merged += 1
-            continue
-        e = float(r["fdaf"]) - tr.fdaf
-        err.append(abs(e))
-        inside += abs(e) <= 1.96 * float(r["fdaf_sd"])
-        if tr.gvw_N > 100e3:
-            gvw.append(abs(float(r["gvw_kN"]) * 1e3 / tr.gvw_N - 1.0))
-    err = np.array(err)
-    out = {
-        "vehicles": len(truths), "assessed": len(rows),
-        "not_assessed": flagged,
-        "assessed_not_one_vehicle": merged,
-        "fdaf_abs_error": {"median": float(np.median(err)), "p95": float(np.quantile(err, 0.95)),
-                           "max": float(err.max())} if err.size else {},
-        "fdaf_in_95_interval": f"{inside}/{err.size}",
-        "truck_gvw_error_p95_pct": 100 * float(np.quantile(gvw, 0.95)) if gvw else None,
-        "settings": {"crossings": a.crossings, "seed": a.seed, "flow_vph_per_lane": a.flow,
-                     "following_share": a.following_share},
-    }
+    cases = list(CASES) if a.case == "all" else a.case.split(",")
+    for c in cases:
+        if c not in CASES:
+            ap.error(f"--case {c}: allowed are all, " + ", ".join(CASES))
+    out = []
+    for c in cases:
+        for road in a.roads.split(","):
+            o = run_case(c, road, a.crossings, a.seed)
+            out.append(o)
+            if not a.json:
+                print(_line(o), flush=True)
     if a.json:
         print(json.dumps(out))
-        return
-    for k, v in out.items():
-        print(f"{k:28s} {v}")
 
 
 if __name__ == "__main__":

@@ -13,7 +13,12 @@ from pathlib import Path
 
 from assess.errors import ConfigError
 from assess.estimation.online import LANE_DETECTORS
-from assess.estimation.results import RESULT_FIELDS, result_row
+from assess.estimation.results import (
+    NOT_ASSESSED_FIELDS,
+    RESULT_FIELDS,
+    not_assessed_row,
+    result_row,
+)
 from assess.io.atomic import json_text
 from assess.wire.streams import (
     ASSESSMENT,
@@ -38,7 +43,8 @@ def assess_recording(rec: Recording, out_dir, beam=None, noise_ue: float = 1.0,
     ----------
     rec : Recording
     out_dir : path
-        Where crossings.csv, crossings.json, assess.mcap and assess.rrd go.
+        Where crossings.csv, not_assessed.csv (every crossing not assessed, with its
+        reason), crossings.json, assess.mcap and assess.rrd go.
     beam : assess.model.Beam or None
         The bridge (default: the one the recording's metadata describes).
     noise_ue : float
@@ -83,6 +89,11 @@ def assess_recording(rec: Recording, out_dir, beam=None, noise_ue: float = 1.0,
         w = csv.DictWriter(fh, fieldnames=list(RESULT_FIELDS))
         w.writeheader()
         w.writerows(rows)
+    flagged = [not_assessed_row(n) for n in node.not_assessed]
+    with (out / "not_assessed.csv").open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(NOT_ASSESSED_FIELDS))
+        w.writeheader()
+        w.writerows(flagged)
     (out / "crossings.json").write_text(json_text(
         {"source": rec.source, "bridge": node.bridge, "crossings": rows,
          "characteristic": {k: {"value": c.value, "low": c.low, "high": c.high}
@@ -90,7 +101,9 @@ def assess_recording(rec: Recording, out_dir, beam=None, noise_ue: float = 1.0,
                                          if node.results else [])},
          "counters": {k: v for k, v in summary.items() if isinstance(v, int | float)}},
         indent=1, default=float))
-    return summary | {"csv": str(out / "crossings.csv"), "notes": rec.notes}, node.results
+    return summary | {"csv": str(out / "crossings.csv"),
+                      "not_assessed_csv": str(out / "not_assessed.csv"),
+                      "notes": rec.notes}, node.results
 
 
 def describe(rec: Recording) -> dict:

@@ -38,7 +38,7 @@ __all__ = ["LANES", "MAX_AXLE_GAP_S", "PLAUSIBLE_SPEED_MS", "CrossingEstimate", 
            "VehicleEstimate",
            "axle_geometry", "crossing_log_likelihood", "entry_runs", "estimate_crossing",
            "estimate_event", "first_vehicle", "group_axles", "pair_exits", "quiet_zero",
-           "transit_range", "vehicle_exits"]
+           "split_run", "transit_range", "vehicle_exits"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -263,9 +263,47 @@ class Vehicle:
         return sum(x is None for x in self.exits)
 
 
+def split_run(entries, exits, transit=(0.0, math.inf), max_spacing: float = math.inf):
+    """How many of a run's first entries are its first vehicle when the run holds more
+    than one (a vehicle close behind another, its entries within the grouping gap), or
+    None.
+
+    The first vehicle ends at the first gap between consecutive entries wider, at the
+    vehicle's own speed, than any one vehicle has between two axles: with T the transit
+    time of the first k axles (:func:`pair_exits`, every one of them with its exit), the
+    gap after axle k exceeds ``max_spacing`` (the widest axle spacing over the span, a
+    ratio: at speed L / T a gap of dt seconds is dt L / T metres) while none before it
+    does.
+
+    Parameters
+    ----------
+    entries, exits : sequence of float
+        The run's entry times and the pending exits, sorted, s.
+    transit : (float, float)
+        The plausible range of T, s.
+    max_spacing : float
+        The widest axle spacing of one vehicle over the span's length.
+
+    Returns
+    -------
+    int or None
+    """
+    e = np.asarray(entries, float)
+    if e.size < 2 or not math.isfinite(max_spacing):
+        return None
+    gaps = np.diff(e)
+    for k in range(1, e.size):
+        T, ext = pair_exits(e[:k], exits, transit)
+        if math.isnan(T) or any(x is None for x in ext):
+            continue
+        if gaps[k - 1] > max_spacing * T and np.all(gaps[:k - 1] <= max_spacing * T):
+            return k
+    return None
+
+
 def first_vehicle(entries, exits, max_gap_s: float, until_s: float, final: bool = False,
                   transit=(0.0, math.inf), horizon_s: float = math.inf,
-                  ended: bool | None = None):
+                  ended: bool | None = None, max_spacing: float = math.inf):
     """The first vehicle of the passages still pending, once it is complete or known not
     to be.
 
@@ -292,6 +330,10 @@ def first_vehicle(entries, exits, max_gap_s: float, until_s: float, final: bool 
         The longest a vehicle waits for its exits, s.
     ended : bool or None
         No passage can come any more [default: ``final``].
+    max_spacing : float
+        The widest axle spacing of one vehicle over the span's length: a run of entries
+        with a wider gap holds several vehicles (:func:`split_run`), the first of which is
+        the vehicle [default: no split].
 
     Returns
     -------
@@ -303,6 +345,9 @@ def first_vehicle(entries, exits, max_gap_s: float, until_s: float, final: bool 
     runs = entry_runs(entries, max_gap_s)
     group = entries[runs[0]]
     closed = len(runs) > 1 or until_s >= group[-1] + max_gap_s or final
+    k = split_run(group, exits, transit, max_spacing)
+    if k is not None:  # the first of several vehicles: complete, with another behind it
+        group, closed = group[:k], True
     ended = final if ended is None else ended
     if not (closed or ended or until_s >= group[0] + horizon_s):
         return None  # more of its axles may come: nothing to decide yet

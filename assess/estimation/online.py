@@ -243,10 +243,12 @@ class NotAssessed:
     detection: str  # 'detectors' | 'strain'
     entry_s: np.ndarray
     exit_s: np.ndarray
+    lane: str = "forward"
 
     def __str__(self) -> str:
         t = f" at {self.entry_s[0]:.3f} s" if self.entry_s.size else ""
-        return f"crossing{t} not assessed ({self.reason}): {self.detail}"
+        lane = " (backward lane)" if self.lane == "backward" else ""
+        return f"crossing{t}{lane} not assessed ({self.reason}): {self.detail}"
 
 
 class OnlineAssessor:
@@ -338,6 +340,8 @@ class OnlineAssessor:
             | {f"failed_{r}": 0 for r in NOT_ASSESSED} | {"gauge_excluded": 0} \
             | {f"gauge_{r}": 0 for r in GAUGE_FAULTS}
         self.not_assessed: deque[NotAssessed] = deque(maxlen=100)
+        # every one since the last take_not_assessed (its caller records them)
+        self._flagged: deque[NotAssessed] = deque(maxlen=100_000)
         self._offset = False  # the record's zero is off (an episode counted once)
         if not (isinstance(window, int) and window >= 1):
             raise ConfigError(f"window = {window!r} crossings: must be an integer >= 1")
@@ -506,7 +510,7 @@ class OnlineAssessor:
             for m in ev:
                 self._not_assessed("cut_by_clock", "the record broke while a vehicle on "
                                    "the span with it was still pending", "detectors",
-                                   m.entries, m.exits)
+                                   m.entries, m.exits, m.lane)
             return []
         return self._close_event()
 
@@ -660,7 +664,8 @@ class OnlineAssessor:
         v = first_vehicle(sorted(entries), sorted(exits), self.max_gap_s,
                           self.end_s, self._final, self.transit,
                           self.buffer_s - self.pre_s,
-                          self._final and self._passages_done)
+                          self._final and self._passages_done,
+                          MAX_AXLE_SPACING_M / self.model.beam.span)
         if v is None:
             return False
         group, ext = v.entries, [x for x in v.exits if x is not None]
@@ -681,7 +686,7 @@ class OnlineAssessor:
         if cut is not None and group[0] - cut < self.max_gap_s:  # the rest of a cut one
             self.counters["late_axles"] += len(group) + len(ext)
             self._not_assessed("cut_by_clock", f"{len(group)} axles after the break",
-                               "detectors", group, ext)
+                               "detectors", group, ext, lane)
             return True
         if group[0] < self._record_start():  # no strain of it: not a crossing to assess
             self.counters["axles_outside_record"] += len(group) + len(ext)
@@ -727,11 +732,12 @@ class OnlineAssessor:
                    f"{n_axles} axles in all, at most {MAX_EVENT_AXLES}")
             for m in ev:
                 if m.reason:
-                    self._not_assessed(m.reason, m.detail, "detectors", m.entries, m.exits)
+                    self._not_assessed(m.reason, m.detail, "detectors", m.entries, m.exits,
+                                       m.lane)
                 else:
                     self._not_assessed(
                         "multiple_presence", f"one of {len(ev)} vehicles on the span "
-                        f"together, {span} ({why})", "detectors", m.entries, m.exits)
+                        f"together, {span} ({why})", "detectors", m.entries, m.exits, m.lane)
             return []
         return self._assess([(np.array(m.entries), np.array(m.exits), m.lane) for m in ev],
                             "detectors")
@@ -752,12 +758,22 @@ class OnlineAssessor:
                     f"{MAX_AXLE_SPACING_M:g} m)")
         return ""
 
-    def _not_assessed(self, reason: str, detail: str, how: str, entry_s, exit_s) -> None:
+    def _not_assessed(self, reason: str, detail: str, how: str, entry_s, exit_s,
+                      lane: str = "forward") -> None:
         """Record and count a crossing that cannot be assessed (:data:`NOT_ASSESSED`)."""
         self.counters["failed_crossings"] += 1
         self.counters[f"failed_{reason}"] += 1
-        self.not_assessed.append(NotAssessed(reason, detail, how, np.asarray(entry_s, float),
-                                             np.asarray(exit_s, float)))
+        n = NotAssessed(reason, detail, how, np.asarray(entry_s, float),
+                        np.asarray(exit_s, float), lane)
+        self.not_assessed.append(n)
+        self._flagged.append(n)
+
+    def take_not_assessed(self) -> list[NotAssessed]:
+        """The crossings not assessed since the last call (at most 100,000 kept between
+        calls; the counters count them all)."""
+        out = list(self._flagged)
+        self._flagged.clear()
+        return out
 
     def status(self) -> dict[str, int]:
         """The counters a node's status reports: failed crossings (all, and by reason),
@@ -900,8 +916,8 @@ class OnlineAssessor:
             self._misfit = set()
 
         def fail(reason: str, detail: str) -> list[CrossingResult]:
-            for e, x, _ in vehicles:
-                self._not_assessed(reason, detail, how, e, x)
+            for e, x, lane in vehicles:
+                self._not_assessed(reason, detail, how, e, x, lane)
             return []
 
         if self.n_gauges - len(excluded) < self.min_gauges:

@@ -26,8 +26,9 @@ from __future__ import annotations
 from assess.estimation.online import ALARMS, NOT_ASSESSED
 from assess.units import KN, ms_to_kmh
 
-__all__ = ["PAIRED_HEADER", "QUALITY_FIELDS", "RESULT_FIELDS", "anomaly_lines", "excluded_text",
-           "paired_line", "quality_flag", "quality_row", "result_line", "result_row"]
+__all__ = ["NOT_ASSESSED_FIELDS", "PAIRED_HEADER", "QUALITY_FIELDS", "RESULT_FIELDS",
+           "anomaly_lines", "excluded_text", "not_assessed_row", "paired_line", "quality_flag",
+           "quality_row", "result_line", "result_row"]
 
 # the printed "+-" is the half-width of the 95 % interval, 1.96 standard deviations
 _Z95_PRINTED = 1.96
@@ -40,6 +41,10 @@ RESULT_FIELDS = ("crossing", "detection", "lane", "t_first_entry_s", "t_last_exi
 QUALITY_FIELDS = ("gauges_used", "gauges_excluded", "residual_health", "model_misfit",
                   "quality")
 RESULT_FIELDS += QUALITY_FIELDS
+
+# a crossing not assessed: why, and its passages (no numbers: never an estimate)
+NOT_ASSESSED_FIELDS = ("reason", "detection", "lane", "t_first_entry_s", "t_last_exit_s",
+                       "axles", "detail")
 
 PAIRED_HEADER = (f"{'#':>3} {'km/h':>5} {'GVW kN':>13} {'DAF':>13} {'FDAF':>13} "
                  f"{'COP m':>11} {'FDAF/DAF':>15} {'in 95 %':>8}  quality")
@@ -98,6 +103,16 @@ def result_row(r) -> dict:
             "static_cop_m": e.static_cop, "max_total_kNm": e.max_total / KN,
             "force_sd_kN": e.force_sd / KN, "event": r.event,
             "event_vehicles": e.event_vehicles, **quality_row(r.quality)}
+
+
+def not_assessed_row(n) -> dict:
+    """A crossing not assessed (:class:`~assess.estimation.online.NotAssessed`) as a row of
+    :data:`NOT_ASSESSED_FIELDS`: its reason, how it was found, its lane, its first entry and
+    last exit (NaN where it has none), its axles and why in words."""
+    return {"reason": n.reason, "detection": n.detection, "lane": n.lane,
+            "t_first_entry_s": float(n.entry_s[0]) if n.entry_s.size else float("nan"),
+            "t_last_exit_s": float(n.exit_s[-1]) if n.exit_s.size else float("nan"),
+            "axles": int(n.entry_s.size), "detail": n.detail}
 
 
 def result_line(r) -> str:

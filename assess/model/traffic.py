@@ -263,8 +263,10 @@ def lane_arrivals(headways: np.ndarray, follows: np.ndarray, speeds: np.ndarray,
     """Place one lane's vehicles: (arrival s, speed m/s) of each, the arrival being when its
     front axle reaches the lane's entry support.
 
-    A follower drives at its leader's speed, a free vehicle at its own (``speeds``). Each
-    arrives its headway after the vehicle ahead, later if need be so that, from the start of
+    A follower drives at its leader's speed, a free vehicle at its own (``speeds``). A
+    follower arrives its headway after its leader's last axle (its **lead**: the time from
+    the leader's last axle to its own front axle at the entry support), a free vehicle its
+    headway after the leader's front axle; later if need be so that, from the start of
     its run-up (its front axle ``approach`` before the span) until the leader's last axle
     leaves the span, the leader's last axle stays at least ``min_clear`` ahead of its front
     axle (``lengths``: front to last axle, m): the gap is linear in time at constant speeds,
@@ -285,7 +287,10 @@ def lane_arrivals(headways: np.ndarray, follows: np.ndarray, speeds: np.ndarray,
             vl, vf, tl, ll = v[k - 1], v[k], t[k - 1], lengths[k - 1]
             least = max(tl + approach / vf + (min_clear + ll - approach) / vl,  # run-up start
                         tl + (span + ll) / vl - (span - min_clear) / vf)  # the leader leaves
-            t[k] = max(tl + headways[k], least)
+            # a follower's headway is its lead, from its leader's last axle; a free one's
+            # from its leader's front axle
+            after = tl + (ll / vl if follows[k] else 0.0)
+            t[k] = max(after + headways[k], least)
         if dt is not None:
             t[k] = math.ceil((t[k] - approach / v[k]) / dt - 1e-6) * dt + approach / v[k]
     return t, v

@@ -24,7 +24,7 @@ def test_demo_prints_estimates_beside_the_truth_and_leaves_its_files(tmp_path):
         # estimate/truth pairs: FDAF within 0.03 of the truth in the printed table
         fdaf_e, fdaf_t = (float(v) for v in ln.split()[4].split("/"))
         assert abs(fdaf_e - fdaf_t) < 0.03
-    assert "characteristic values over 3 crossings" in p.stdout
+    assert "characteristic values over 3 events" in p.stdout
     assert (out / "node.mcap").stat().st_size > 0 and (out / "node.rrd").stat().st_size > 0
 
 
