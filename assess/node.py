@@ -132,7 +132,8 @@ class AssessmentNode:
         self.stop_event = threading.Event()
         self.sensors_finished = threading.Event()
         # the latest `keep` of each (all with None): a node that runs for months stays flat
-        self.latencies: deque[float] = deque(maxlen=keep)  # s, last exit in -> assessment out
+        # s, an event's last exit in -> its assessments out
+        self.latencies: deque[float] = deque(maxlen=keep)
         self.compute_s: deque[float] = deque(maxlen=keep)
         self.lag_max_s = 0.0
         self.busy_s = 0.0
@@ -404,6 +405,7 @@ class AssessmentNode:
         for n in self.assessor.take_not_assessed():  # every vehicle accounted for
             self.not_assessed.append(n)
             self._event(to_ns(n.entry_s[0]) if n.entry_s.size else None, str(n), "WARN")
+        exits: dict[int, list[float]] = {}  # each event's vehicles' last exits, wall clock
         for r in results:
             if pub_a is not None:  # live: the next number kept first (offline: a rerun of a
                 # recording numbers as the live node did)
@@ -427,13 +429,15 @@ class AssessmentNode:
             rec.write(key(self.bridge, ASSESSMENT), SCHEMAS[ASSESSMENT], payload, now_ns)
             t_exit = self._exit_wall.pop(exit_key(r), None)
             if t_exit is not None:
-                self.latencies.append(time.monotonic() - t_exit)
+                exits.setdefault(r.event, []).append(t_exit)
             self.results.append(r)
             self.crossings += 1
             if self.rr is not None:
                 self.rr.crossing(r, to_ns)
             if self.on_result is not None:
                 self.on_result(r)
+        for ts in exits.values():  # an event's latency: from its last axle leaving
+            self.latencies.append(time.monotonic() - max(ts))
 
     def _event(self, t_ns, text, level="WARN") -> None:
         log.info(text)
@@ -478,6 +482,7 @@ class AssessmentNode:
         lat = np.array(self.latencies)
         return {"crossings": self.crossings, "wall_s": wall_s, "busy_s": self.busy_s,
                 "latency_median_s": float(np.median(lat)) if lat.size else math.nan,
+                "latency_p95_s": float(np.quantile(lat, 0.95)) if lat.size else math.nan,
                 "latency_max_s": float(lat.max()) if lat.size else math.nan,
                 "compute_median_s": float(np.median(self.compute_s)) if self.compute_s
                 else math.nan,

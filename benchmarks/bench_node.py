@@ -1,11 +1,12 @@
 """The assessment node's speed: throughput against real time, and report latency (not a test).
 
     python benchmarks/bench_node.py [--gauges 16] [--crossings 20] [--latency-crossings 4]
-                                    [--json]
+                                    [--traffic fleet|mixed] [--flow 1250] [--json]
 
 A simulated bridge (25 m, ``--gauges`` gauges over the second third, 1 kHz, fleet traffic on
-a class A road, 1 microstrain) is first recorded to MCAP, so that the simulation does not
-compete with what is measured. Then:
+a class A road, or ``--traffic mixed``: both lanes at ``--flow`` vehicles an hour each, 80 %
+of them trucks, following and meeting; 1 microstrain) is first recorded to MCAP, so that the
+simulation does not compete with what is measured. Then:
 
 - core: the node's per-message logic alone (:func:`assess.estimation.ingest.handle`: decode, buffer,
   estimate), no network or files, on one core: data seconds per wall second;
@@ -13,10 +14,11 @@ compete with what is measured. Then:
   loopback, the full node (Zenoh, MCAP, Rerun, estimation) on its one worker thread; data
   seconds per second of the node's wall time from the first frame to the last assessment, and
   the worker's busy time;
-- latency: the recording published at real time; the time from the node receiving a
-  crossing's last exit event to publishing its assessment (the assessment needs ``post_s`` =
-  0.02 s of strain after the exit, then the frame holding it (50 ms) to arrive, then the
-  estimate).
+- latency: the recording published at real time; the time from the node receiving an
+  event's last exit (its last vehicle's last axle leaving) to publishing its assessments
+  (the assessment needs ``post_s`` = 0.02 s of strain after the exit, for an event the
+  0.1 s in which no other vehicle joined it, then the frame holding it (50 ms) to arrive,
+  then the estimate).
 """
 
 from __future__ import annotations
@@ -43,10 +45,11 @@ from sensors.simulator import BridgeSimulation, TrafficSpec
 MP = mp.get_context("spawn")
 
 
-def _record(path, gauges, crossings, seed=3):
+def _record(path, gauges, crossings, seed=3, traffic="fleet", flow=1250.0):
     b = beam_preset(25)
     g = default_layout(b, gauges)
-    sim = BridgeSimulation("bn", b, g, TrafficSpec("fleet", crossings, road="A"),
+    sim = BridgeSimulation("bn", b, g, TrafficSpec(traffic, crossings, road="A",
+                                                   flow_vph=flow),
                            MeasurementModel(noise_ue=1.0), seed=seed)
     record(stream_items(sim), "bn", meta_message("bn", b, g, "simulation"), path)
     return b, g
@@ -117,12 +120,14 @@ def main() -> None:
     ap.add_argument("--gauges", type=int, default=16)
     ap.add_argument("--crossings", type=int, default=20)
     ap.add_argument("--latency-crossings", type=int, default=4)
+    ap.add_argument("--traffic", choices=("fleet", "mixed"), default="fleet")
+    ap.add_argument("--flow", type=float, default=1250.0)
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args()
     out = {}
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "run.mcap"
-        b, g = _record(path, a.gauges, a.crossings)
+        b, g = _record(path, a.gauges, a.crossings, traffic=a.traffic, flow=a.flow)
         frames = [decode("StrainFrame", d) for t, _, _, d in read_messages(path)
                   if t.endswith("/strain")]
         data_s = sum(f.n_samples for f in frames) / g.sample_rate
@@ -135,10 +140,11 @@ def main() -> None:
                        "crossings": s["crossings"], "frames_ok": s["frames_ok"],
                        "compute_median_ms": 1e3 * s["compute_median_s"]}
         lpath = Path(tmp) / "lat.mcap"
-        _record(lpath, a.gauges, a.latency_crossings, seed=4)
+        _record(lpath, a.gauges, a.latency_crossings, seed=4, traffic=a.traffic, flow=a.flow)
         s, _ = live(lpath, b, g, 1.0, Path(tmp) / "rt")
         out["latency"] = {"crossings": s["crossings"],
                           "median_ms": 1e3 * s["latency_median_s"],
+                          "p95_ms": 1e3 * s["latency_p95_s"],
                           "max_ms": 1e3 * s["latency_max_s"]}
     if a.json:
         print(json.dumps(out))
@@ -151,7 +157,7 @@ def main() -> None:
           f"(busy {n['busy_s']:.1f} s: {n['x_real_time_busy']:.1f}x), {n['crossings']} "
           f"crossings, estimate {n['compute_median_ms']:.0f} ms median")
     print(f"latency at real time ({lt['crossings']} crossings): median {lt['median_ms']:.0f} ms,"
-          f" max {lt['max_ms']:.0f} ms after the last exit event")
+          f" p95 {lt['p95_ms']:.0f} ms, max {lt['max_ms']:.0f} ms after an event's last exit")
 
 
 if __name__ == "__main__":

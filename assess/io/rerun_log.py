@@ -35,6 +35,9 @@ from pathlib import Path
 
 import numpy as np
 
+# the vehicles of an event on the span view, in order of entry
+_VEHICLE_COLOURS = ((30, 110, 220), (230, 120, 20), (40, 160, 60), (170, 50, 170), (200, 40, 40))
+
 __all__ = ["RerunLog", "analytics_off", "group_processes", "stop_group"]
 
 
@@ -130,10 +133,18 @@ class RerunLog:
         lo, hi = e.cop_interval
         rec.log("span/cop", rr.Points2D([[e.cop, e.max_total / 1e3]], radii=0.3,
                                         labels=[f"COP {e.cop:.2f} m [{lo:.2f}, {hi:.2f}]"]))
-        ax = e.axle_positions(np.array([e.time_of_max]))[0]
-        on = (ax >= 0) & (ax <= self.span)
-        rec.log("span/axles", rr.Points2D(np.column_stack([ax[on], np.zeros(on.sum())]),
-                                          radii=0.2))
+        # every vehicle of the event, each its own colour and label
+        pts, labels, colours = [], [], []
+        for j in range(e.event_vehicles):
+            v = e.for_vehicle(j) if e.vehicles else e
+            ax = v.axle_positions(np.array([e.time_of_max]))[0]
+            on = (ax >= 0) & (ax <= self.span)
+            pts += [[x, 0.0] for x in ax[on]]
+            labels += [f"vehicle {j + 1} {v.lane} {v.speed * 3.6:.0f} km/h "
+                       f"{v.gross_weight / 1e3:.0f} kN"] * int(on.sum())
+            colours += [_VEHICLE_COLOURS[j % len(_VEHICLE_COLOURS)]] * int(on.sum())
+        rec.log("span/axles", rr.Points2D(np.reshape(pts, (-1, 2)), radii=0.2,
+                                          labels=labels, colors=colours))
         for name, v in (("daf", e.daf), ("fdaf", e.fdaf),
                         ("safety_coefficient", e.safety_coefficient),
                         ("gross_weight_kN", e.gross_weight / 1e3)):

@@ -114,11 +114,13 @@ def test_vehicles_on_the_span_together_are_estimated_jointly(kind, others):
 
 
 def test_an_event_with_a_vehicle_that_cannot_be_assessed_has_no_answer():
-    """A following pair the detectors cannot tell apart, met by a truck of the other lane:
+    """A following pair the detectors cannot tell apart (5 m apart at one speed), met by a
+    truck of the other lane:
     the pair is reported as not separable, the truck meeting it as multiple presence
     naming why - no numbers for any of them."""
+    length = float(TRUCK.system().axle_offsets[-1])
     blocks, passages, _ = _record(Event((EventVehicle(TRUCK, 25.0),
-                                         EventVehicle(TRUCK, 25.0, "forward", -17.9),
+                                         EventVehicle(TRUCK, 25.0, "forward", -(length + 5.0)),
                                          EventVehicle(TRUCK, 14.0, "backward", -12.0))))
     a, results = _assess(blocks, passages)
     assert results == []
@@ -127,12 +129,32 @@ def test_an_event_with_a_vehicle_that_cannot_be_assessed_has_no_answer():
     assert "vehicles_not_separable" in flagged.detail and "2 vehicles" in flagged.detail
 
 
+def test_a_follower_close_behind_is_told_apart_by_its_gap():
+    """A follower 0.375 s (7.5 m) behind the leader's last axle at 20 m/s: its entries join
+    the leader's run (within the 1 s grouping gap), but the gap at the vehicle's own speed is
+    wider than one vehicle's axles are (6.5 m): two vehicles of one event, each its own
+    weight (within 3 %, the goal; at 20 m/s, the fleet's mean speed: at 25 m/s this short
+    smooth-road record underweighs even a lone truck by 2.5 %), never one of summed weight."""
+    gap = 7.5
+    length = float(TRUCK.system().axle_offsets[-1])
+    blocks, passages, _ = _record(Event((EventVehicle(TRUCK, 20.0),
+                                         EventVehicle(TRUCK, 20.0, "forward",
+                                                      -(length + gap)))))
+    a, results = _assess(blocks, passages)
+    assert _reasons(a) == [] and [r.entry_s.size for r in results] == [5, 5]
+    assert results[0].estimate.event_vehicles == 2
+    for r in results:
+        assert r.estimate.gross_weight == pytest.approx(TRUCK.system().gross_weight, rel=0.03)
+
+
 def test_axles_of_two_vehicles_the_detectors_cannot_tell_apart():
-    """A follower 0.3 s behind the leader's last axle: its entries join the leader's run
-    (within the 1 s grouping gap), ten axles over 28 m - reported as more than one vehicle,
-    never one of summed weight."""
+    """A follower 5 m behind the leader's last axle at the same speed: ten axles over 27 m
+    with no gap wider than one vehicle's - reported as more than one vehicle the detectors
+    cannot tell apart, never one of summed weight."""
+    length = float(TRUCK.system().axle_offsets[-1])
     blocks, passages, _ = _record(Event((EventVehicle(TRUCK, 25.0),
-                                         EventVehicle(TRUCK, 25.0, "forward", -17.9))))
+                                         EventVehicle(TRUCK, 25.0, "forward",
+                                                      -(length + 5.0)))))
     a, results = _assess(blocks, passages)
     assert results == []
     assert _reasons(a) == ["vehicles_not_separable"]

@@ -88,8 +88,8 @@ def test_the_printed_line_closes_with_what_is_flagged_and_nothing_when_ok(result
 
 def test_the_paired_line_ends_with_the_quality(results):
     flagged, ok = results
-    truth = SimpleNamespace(gvw_N=600e3, daf=1.0, fdaf=1.02, cop_m=10.5,
-                            safety_coefficient=1.02)
+    truth = SimpleNamespace(gvw_N=600e3, event_daf=1.0, event_fdaf=1.02, event_cop_m=10.5,
+                            event_safety_coefficient=1.02)
     assert PAIRED_HEADER.endswith("in 95 %  quality")
     assert paired_line(ok, truth, True).endswith("     yes  ok")
     line = paired_line(flagged, truth, False)

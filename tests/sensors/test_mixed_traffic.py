@@ -13,7 +13,7 @@ from assess.io.recording import read_messages
 from assess.model import Settings, beam_preset, simulate
 from assess.model.approach import free_beam_rows
 from assess.model.coupled import coupled_system_for
-from assess.model.event import simulate_event
+from assess.model.event import EVENT_GAP_S, simulate_event
 from assess.model.traffic import (
     DEFAULT_FLOW_VPH,
     DEFAULT_FOLLOWING_SHARE,
@@ -128,23 +128,28 @@ def test_every_vehicle_has_one_truth_and_its_event_fields_agree(default_run):
     covered = []
     for e, trs in events.items():
         assert sorted(t["crossing"] for t in trs) == trs[0]["event_crossings"], e
-        for key in ("uplift_steps", "event_vehicles"):
+        for key in ("uplift_steps", "event_vehicles", "event_fdaf", "event_daf",
+                    "event_safety_coefficient"):
             assert len({t[key] for t in trs}) == 1, (e, key)
-        # each vehicle's factors are its own passage's (the event's for a vehicle alone)
-        assert all(t["alone"] for t in trs) if len(trs) == 1 else True
+        # each vehicle's factors are its own passage's, the event's for a vehicle alone
+        if len(trs) == 1:
+            assert trs[0]["alone"] and trs[0]["event_fdaf"] == trs[0]["fdaf"]
+        else:  # an event's maximum is at least each passage's (they are parts of its time)
+            assert all(t["event_max_total_Nm"] >= t["max_total_Nm"] - 1e-6 for t in trs)
         covered += trs[0]["event_crossings"]
-        # each vehicle of an event enters while one before it is on the span (or within the
-        # 1 s margin; 1 ns for rounding)
+        # each vehicle of a load event enters while one before it is on the span or within
+        # EVENT_GAP_S of its leaving (1 ns for rounding)
         on = sorted((t["t_enter_ns"], t["t_exit_ns"]) for t in trs)
         last_out = on[0][1]
         for t_in, t_out in on[1:]:
-            assert t_in <= last_out + 1_000_000_001, e
+            assert t_in < last_out + EVENT_GAP_S * 1e9 + 1, e
             last_out = max(last_out, t_out)
     assert sorted(covered) == list(range(40))
-    # distinct events are at least the 1 s margin apart
+    # distinct load events are at least EVENT_GAP_S apart
     bounds = sorted((min(t["t_enter_ns"] for t in trs), max(t["t_exit_ns"] for t in trs))
                     for trs in events.values())
-    assert all(b[0] > a[1] + 1e9 for a, b in zip(bounds, bounds[1:], strict=False))
+    assert all(b[0] >= a[1] + EVENT_GAP_S * 1e9 - 1
+               for a, b in zip(bounds, bounds[1:], strict=False))
 
 
 def test_detectors_of_both_lanes_report_every_axle(default_run):

@@ -209,3 +209,42 @@ def test_the_node_status_carries_every_counter_the_assessor_reports(tmp_path, mo
     assert {k: got[k] for k in reported} == reported
     assert m.process == "node" and m.state == "running"
     assert written[0][0] == "spanwise/st/status/node" and written[0][2] == sent[0]
+
+
+def test_mixed_traffic_live_equals_offline_every_vehicle_reported(tmp_path):
+    """Mixed traffic in both lanes, dense enough that vehicles follow and meet: the node's
+    live assessments are those of the offline run on its recording bit for bit, an event of
+    several vehicles is among them (each vehicle a message with the event's factors), and
+    every vehicle of the truth is assessed or told not assessed."""
+    port = free_port()
+    sensor = subprocess.Popen([EXE, "sensors", "run", "--name", "mx", "--listen",
+                               f"tcp/127.0.0.1:{port}", "--gauges", "5", "--crossings", "14",
+                               "--traffic", "mixed", "--flow", "1500", "--following-share",
+                               "0.5", "--seed", "3", "--as-fast-as-possible",
+                               "--wait-subscriber", "60"],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        cfg = make_config(connect=[f"tcp/127.0.0.1:{port}"])
+        meta = query_meta(cfg, "mx", timeout_s=30)
+        assert meta is not None
+        a = assessor_for(beam_preset(25), meta.gauge_x_m, meta.gauge_z_m[0],
+                         meta.sample_rate_hz, 1.0)
+        node = AssessmentNode(cfg, "mx", a, list(meta.gauge_names), tmp_path)
+        summary = node.run(seconds=120)
+        assert sensor.wait(timeout=60) == 0
+    finally:
+        if sensor.poll() is None:
+            sensor.kill()
+            sensor.wait()
+    offline, recorded, msgs = _offline(node.mcap_path)
+    assert len(offline) == len(recorded) == summary["crossings"] > 0
+    for r, m in zip(offline, recorded, strict=True):
+        assert (m.crossing, m.event, m.event_vehicles, m.fdaf, m.gvw_N, m.lane) == (
+            r.crossing, r.event, r.estimate.event_vehicles, r.estimate.fdaf,
+            r.estimate.gross_weight, r.estimate.lane)
+    assert max(m.event_vehicles for m in recorded) > 1
+    assert {m.lane for m in recorded} == {"forward", "backward"}
+    truths = [decode("Truth", d) for t, _, _, d in msgs if t.endswith("/truth")]
+    assert len(truths) == 14
+    assert len(recorded) + a.counters["failed_crossings"] >= len(truths)
+    assert len(node.not_assessed) == a.counters["failed_crossings"]

@@ -36,18 +36,23 @@ def test_nan_samples_survive_the_wire():
 
 
 def test_truth_of_a_vehicle_in_an_event_round_trips():
-    """The event fields appended to Truth: their values survive, and the fields before them
-    keep their numbers (a Truth from before still decodes to the same values)."""
+    """The event fields appended to Truth (the load event's, then its factors): their values
+    survive, and the fields before them keep their numbers (a Truth from before still
+    decodes to the same values)."""
     fields = {"bridge": "b", "crossing": 7, "t_enter_ns": 12, "t_exit_ns": 99, "speed_ms": 19.5,
               "axle_loads_N": [1.0, 2.0], "daf": 1.05, "fdaf": 1.1, "vehicle": "car",
               "uplift_steps": 3, "gauge_zero_ue": [0.5], "gauge_faults": ["g01:dead"],
               "event": 3, "lane": "backward", "event_vehicles": 2, "event_crossings": [6, 7],
-              "alone": True}
+              "alone": True, "event_daf": 1.02, "event_fdaf": 1.07, "event_cop_m": 11.5,
+              "event_safety_coefficient": 1.049, "event_static_max_mid_Nm": 2.5e6,
+              "event_max_total_Nm": 2.7e6}
     m = decode("Truth", encode("Truth", **fields))
     for k, v in fields.items():
         assert (list(getattr(m, k)) if isinstance(v, list) else getattr(m, k)) == v, k
     names = [f.name for f in message_class("Truth").DESCRIPTOR.fields]
-    assert names[-5:] == ["event", "lane", "event_vehicles", "event_crossings", "alone"]
+    assert names[-11:-6] == ["event", "lane", "event_vehicles", "event_crossings", "alone"]
+    assert names[-6:] == ["event_daf", "event_fdaf", "event_cop_m", "event_safety_coefficient",
+                          "event_static_max_mid_Nm", "event_max_total_Nm"]
     assert [f.number for f in message_class("Truth").DESCRIPTOR.fields] == list(
         range(1, len(names) + 1))
     assert names.index("gauge_faults") == 21  # field 22, as before the event fields
