@@ -2,11 +2,13 @@
 events are (not a test).
 
     python benchmarks/bench_traffic.py [--case all|mixed,following,dense] [--roads A,B]
-                                       [--crossings 300] [--seed 11] [--json]
+                                       [--crossings 300] [--seed 23] [--without-light]
+                                       [--json]
 
 Each (case, road) simulates a two-lane bridge (`spanwise sensors simulate --traffic mixed`:
 25 m span, the default gauges and a detector pair per lane, realistic measurement, 1
-microstrain, both directions, a seed the estimator was not developed on) and assesses the
+microstrain, both directions, seed 23: one the estimator was not developed on, its
+seeds being 5 and 11) and assesses the
 recording offline (`spanwise assess`, the node's own path). Cases: ``mixed`` (600 vehicles an
 hour in each lane, 20 % following closely), ``following`` (600 an hour, 70 % following at
 0.5-2 s) and ``dense`` (1,500 an hour in each lane: many meetings).
@@ -23,7 +25,13 @@ road:
   |error| of the event's FDAF (median, p95) and of FDAF/DAF (%, p95) against the truth of its
   load event, the coverage of the stated 95 % intervals of FDAF and FDAF/DAF, and the events
   whose vehicles the assessment grouped unlike the truth;
-- the trucks' (> 100 kN) gross-weight |error| (%, p95), per kind of event.
+- the trucks' (> 100 kN) gross-weight |error| (%, p95) and the coverage of its stated 95 %
+  interval, per kind of event.
+
+``--without-light`` runs each case again with the light vehicles' (cars', 100 kN or less)
+axle passages taken out of the recording, as if the detectors never saw them: the events
+are then scored against their truth with the cars in it, which is what leaving cars out of
+the model costs (a multiple-presence event is one the truth has several vehicles in).
 """
 
 from __future__ import annotations
@@ -48,8 +56,12 @@ Z95 = 1.959964
 TRUCK_N = 100e3  # a truck: heavier than this (the library's cars weigh 14 kN)
 
 
-def run_case(case: str, road: str, crossings: int, seed: int) -> dict:
-    """Simulate and assess one case; the pairing's figures (module docstring)."""
+def run_case(case: str, road: str, crossings: int, seed: int,
+             without_light: bool = False) -> dict:
+    """Simulate and assess one case; the pairing's figures (module docstring). With
+    ``without_light`` the light vehicles' axle passages are taken out of the recording
+    first (as if the detectors missed every car): what leaving them out of the model
+    costs."""
     flow, share = CASES[case]
     with tempfile.TemporaryDirectory() as tmp:
         run = Path(tmp) / "run.mcap"
@@ -57,18 +69,50 @@ def run_case(case: str, road: str, crossings: int, seed: int) -> dict:
                         str(crossings), "--seed", str(seed), "--flow", str(flow),
                         "--following-share", str(share), "--road", road, "--out", str(run)],
                        check=True, capture_output=True)
+        truths = [decode(SCHEMAS[TRUTH], d) for st, d, _ in read_mcap(run).items
+                  if st == TRUTH]
+        omitted = {int(t.crossing) for t in truths if t.gvw_N <= TRUCK_N} if without_light \
+            else set()
+        if omitted:
+            run = _without(run, [t for t in truths if int(t.crossing) in omitted])
         res = Path(tmp) / "res"
         subprocess.run([EXE, "assess", str(run), "--out", str(res)], check=True,
                        capture_output=True, text=True)
         rows = list(csv.DictReader((res / "crossings.csv").open()))
         flagged = list(csv.DictReader((res / "not_assessed.csv").open()))
-        truths = [decode(SCHEMAS[TRUTH], d) for st, d, _ in read_mcap(run).items
-                  if st == TRUTH]
-    return score(rows, flagged, truths) | {"case": case, "road": road, "flow_vph": flow,
-                                           "following_share": share, "seed": seed}
+    return score(rows, flagged, truths, omitted) | {
+        "case": case + (" (light vehicles left out)" if without_light else ""), "road": road,
+        "flow_vph": flow, "following_share": share, "seed": seed}
 
 
-def score(rows, flagged, truths) -> dict:
+def _without(run: Path, vehicles) -> Path:
+    """A copy of the recording without the axle passages of ``vehicles`` (truths): each
+    axle's passage of its lane's detectors, from its entry time, offset and speed (within
+    1 ms)."""
+    from assess.io.recording import Recorder, read_messages
+
+    L = next(decode("BridgeMeta", d) for t, _, _, d in read_messages(run)
+             if t.endswith("/meta")).span_m
+    drop = {"forward": [], "backward": []}
+    for t in vehicles:
+        t0 = t.t_enter_ns * 1e-9
+        for d in t.axle_offsets_m:
+            drop[t.lane] += [t0 + d / t.speed_ms, t0 + (d + L) / t.speed_ms]
+    lane_of = {"entry": "forward", "exit": "forward", "entry_backward": "backward",
+               "exit_backward": "backward"}
+    out = run.with_name("without_light.mcap")
+    with Recorder(out) as rec:
+        for topic, message, t_ns, data in read_messages(run):
+            if topic.endswith("/axles"):
+                a = decode("AxleEvent", data)
+                ts = np.asarray(drop[lane_of[a.detector]])
+                if ts.size and np.abs(ts - a.t_ns * 1e-9).min() < 1e-3:
+                    continue
+            rec.write(topic, message, data, t_ns)
+    return out
+
+
+def score(rows, flagged, truths, omitted=frozenset()) -> dict:
     te = np.array([t.t_enter_ns for t in truths]) * 1e-9
     lanes = np.array([t.lane for t in truths])
     of_row: dict[int, int] = {}  # truth index -> assessed row index
@@ -83,7 +127,7 @@ def score(rows, flagged, truths) -> dict:
     reasons: dict[str, int] = {}
     lost = 0
     for k, t in enumerate(truths):
-        if k in of_row:
+        if k in of_row or int(t.crossing) in omitted:
             continue
         hit = [f for f in flagged if f["lane"] == t.lane and f["t_first_entry_s"] != "nan"
                and float(f["t_first_entry_s"]) - 0.05 <= te[k]
@@ -98,15 +142,16 @@ def score(rows, flagged, truths) -> dict:
     for k, i in of_row.items():
         events.setdefault(rows[i]["event"], []).append(k)
     kinds = {name: {"fdaf": [], "sc": [], "fdaf_in": [], "sc_in": [], "regrouped": 0,
-                    "gvw": []} for name in ("single", "multiple", "light")}
+                    "gvw": [], "gvw_in": []} for name in ("single", "multiple", "light")}
     for ks in events.values():
         ks.sort(key=lambda k: te[k])
         r = rows[of_row[ks[0]]]
         tr = truths[ks[0]]
         truck = any(truths[k].gvw_N > TRUCK_N for k in ks)
-        kind = kinds[("multiple" if int(r["event_vehicles"]) > 1 else "single") if truck
-                     else "light"]
-        if sorted(int(truths[k].crossing) for k in ks) != sorted(tr.event_crossings) or len(
+        together = len(tr.event_crossings) > 1  # the truth's: light vehicles left out count
+        kind = kinds[("multiple" if together else "single") if truck else "light"]
+        seen = sorted(c for c in tr.event_crossings if c not in omitted)
+        if sorted(int(truths[k].crossing) for k in ks) != seen or len(
                 ks) != int(r["event_vehicles"]):
             kind["regrouped"] += 1
             continue
@@ -118,8 +163,9 @@ def score(rows, flagged, truths) -> dict:
         kind["sc_in"].append(abs(s - tr.event_safety_coefficient) <= Z95 * ssd)
         for k in ks:
             if truths[k].gvw_N > TRUCK_N:
-                kind["gvw"].append(100 * abs(float(rows[of_row[k]]["gvw_kN"]) * 1e3
-                                             / truths[k].gvw_N - 1))
+                w, w_sd = (float(rows[of_row[k]][c]) * 1e3 for c in ("gvw_kN", "gvw_sd_kN"))
+                kind["gvw"].append(100 * abs(w / truths[k].gvw_N - 1))
+                kind["gvw_in"].append(abs(w - truths[k].gvw_N) <= Z95 * w_sd)
 
     def stats(v):
         v = np.asarray(v, float)
@@ -128,14 +174,17 @@ def score(rows, flagged, truths) -> dict:
                 {"n": 0})
 
     return {
-        "vehicles": len(truths), "assessed": len(of_row), "not_assessed": reasons,
+        "vehicles": len(truths) - len(omitted), "left_out": len(omitted),
+        "assessed": len(of_row), "not_assessed": reasons,
         "lost": lost, "assessed_not_one_vehicle": merged,
         **{f"{name}_events": {
             "events": len(kd["fdaf"]), "regrouped": kd["regrouped"],
             "fdaf_abs_error": stats(kd["fdaf"]), "safety_abs_error_pct": stats(kd["sc"]),
             "fdaf_in_95": float(np.mean(kd["fdaf_in"])) if kd["fdaf_in"] else None,
             "safety_in_95": float(np.mean(kd["sc_in"])) if kd["sc_in"] else None,
-            "truck_gvw_abs_error_pct": stats(kd["gvw"])} for name, kd in kinds.items()},
+            "truck_gvw_abs_error_pct": stats(kd["gvw"]),
+            "truck_gvw_in_95": float(np.mean(kd["gvw_in"])) if kd["gvw_in"] else None}
+            for name, kd in kinds.items()},
     }
 
 
@@ -146,7 +195,8 @@ def _line(o: dict) -> str:
         f, s, w = d["fdaf_abs_error"], d["safety_abs_error_pct"], d["truck_gvw_abs_error_pct"]
         return (f"{d['events']} ev: FDAF p95 {f['p95']:.4f}, FDAF/DAF p95 {s['p95']:.2f} %, "
                 f"in 95 % {100 * d['fdaf_in_95']:.0f} %/{100 * d['safety_in_95']:.0f} %, "
-                f"GVW p95 {w.get('p95', float('nan')):.2f} %"
+                f"GVW p95 {w.get('p95', float('nan')):.2f} % (in 95 % "
+                f"{100 * (d['truck_gvw_in_95'] or float('nan')):.0f} %)"
                 + (f", regrouped {d['regrouped']}" if d["regrouped"] else ""))
     return (f"{o['case']:9s} {o['road']}  vehicles {o['vehicles']}: assessed {o['assessed']}, "
             f"not assessed {sum(o['not_assessed'].values())} {o['not_assessed']}, lost "
@@ -161,7 +211,9 @@ def main() -> None:
     ap.add_argument("--case", default="all")
     ap.add_argument("--roads", default="A,B")
     ap.add_argument("--crossings", type=int, default=300)
-    ap.add_argument("--seed", type=int, default=11)
+    ap.add_argument("--seed", type=int, default=23)
+    ap.add_argument("--without-light", action="store_true",
+                    help="also each case with the light vehicles' passages left out")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args()
     cases = list(CASES) if a.case == "all" else a.case.split(",")
@@ -171,10 +223,11 @@ def main() -> None:
     out = []
     for c in cases:
         for road in a.roads.split(","):
-            o = run_case(c, road, a.crossings, a.seed)
-            out.append(o)
-            if not a.json:
-                print(_line(o), flush=True)
+            for without in (False, True) if a.without_light else (False,):
+                o = run_case(c, road, a.crossings, a.seed, without)
+                out.append(o)
+                if not a.json:
+                    print(_line(o), flush=True)
     if a.json:
         print(json.dumps(out))
 

@@ -141,8 +141,8 @@ def recover_cmd(file, out_file):
 @click.option("--no-detectors", is_flag=True,
               help="Find crossings in the strains even if axle events are recorded.")
 @click.option("--out", "out_dir", type=OUT_DIR, default=None,
-              help="Folder for crossings.csv/json, assess.mcap, assess.rrd "
-                   "[default: runs/assess-<file>].")
+              help="Folder for crossings.csv/json, not_assessed.csv, assess.mcap, "
+                   "assess.rrd [default: runs/assess-<file>].")
 @click.option("--no-rerun", is_flag=True, help="No .rrd view.")
 @click.option("--json", "as_json", is_flag=True, help="Print the crossings as JSON.")
 def assess_cmd(file, mapping, span, mass_per_length, youngs_modulus, inertia, damping,
@@ -176,7 +176,8 @@ def assess_cmd(file, mapping, span, mass_per_length, youngs_modulus, inertia, da
         click.echo(line)
     click.echo(f"{count(summary['crossings'], 'crossing')} in {time.perf_counter() - t:.1f} s; "
                f"{count(summary['frames_rejected'], 'frame')} rejected; "
-               f"results in {summary['csv']}")
+               f"results in {summary['csv']}, those not assessed (with why) in "
+               f"{summary['not_assessed_csv']}")
 
 
 @click.command("record")

@@ -9,6 +9,7 @@ results (CSV and JSON), an MCAP of inputs and outputs, and a .rrd view.
 from __future__ import annotations
 
 import csv
+import math
 from pathlib import Path
 
 from assess.errors import ConfigError
@@ -117,7 +118,8 @@ def describe(rec: Recording) -> dict:
     -------
     dict
     """
-    from assess.estimation.crossing import MAX_AXLE_GAP_S, entry_runs
+    from assess.estimation.crossing import MAX_AXLE_GAP_S, transit_range, vehicle_groups
+    from assess.estimation.online import MAX_AXLE_SPACING_M
     from assess.wire import WireError, decode
 
     meta = rec.meta_message()
@@ -154,11 +156,15 @@ def describe(rec: Recording) -> dict:
     if firsts:  # (an axle passage or another message may lie outside the samples)
         start, end = min(firsts + [start]), max(lasts + [end])
     axles = [decode(SCHEMAS[AXLES], d) for st, d, _ in rec.items if st == AXLES]
-    vehicles = 0  # each lane's entry passages, grouped (ns: the wire's clock)
+    vehicles = 0  # each lane's passages grouped into vehicles, as the assessment groups them
+    span = meta.span_m if meta and meta.span_m > 0 else None
     for lane in ("forward", "backward"):
-        entries = sorted(a.t_ns for a in axles
-                         if LANE_DETECTORS.get(a.detector) == (lane, "entry"))
-        vehicles += len(entry_runs(entries, MAX_AXLE_GAP_S * 1e9))
+        ent, ext = ([a.t_ns * 1e-9 for a in axles if LANE_DETECTORS.get(a.detector) == (lane, r)]
+                    for r in ("entry", "exit"))
+        vehicles += len(vehicle_groups(
+            sorted(ent), sorted(ext), MAX_AXLE_GAP_S,
+            (0.0, math.inf) if span is None else transit_range(span),
+            math.inf if span is None else MAX_AXLE_SPACING_M / span))
     return {"source": rec.source, "bridge": rec.bridge or (meta.bridge if meta else ""),
             "span_m": meta.span_m if meta else None,
             "gauges": dict(zip(meta.gauge_names, meta.gauge_x_m, strict=False)) if meta

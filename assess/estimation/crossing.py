@@ -38,7 +38,7 @@ __all__ = ["LANES", "MAX_AXLE_GAP_S", "PLAUSIBLE_SPEED_MS", "CrossingEstimate", 
            "VehicleEstimate",
            "axle_geometry", "crossing_log_likelihood", "entry_runs", "estimate_crossing",
            "estimate_event", "first_vehicle", "group_axles", "pair_exits", "quiet_zero",
-           "split_run", "transit_range", "vehicle_exits"]
+           "split_run", "transit_range", "vehicle_exits", "vehicle_groups"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -203,8 +203,9 @@ def entry_runs(entries, max_gap) -> list[slice]:
     """Vehicles as runs of sorted entry passages: consecutive ones at most ``max_gap``
     apart belong to one vehicle (one vehicle on the span at a time).
 
-    This, :func:`pair_exits`, :func:`vehicle_exits` and :func:`first_vehicle` are the one
-    place that groups axle passages into vehicles: the offline grouping
+    This, :func:`split_run`, :func:`vehicle_groups`, :func:`pair_exits`,
+    :func:`vehicle_exits` and :func:`first_vehicle` are the one place that groups axle
+    passages into vehicles: the offline grouping
     (:func:`group_axles`), the live assessor and a recording's description all go through
     them.
 
@@ -301,6 +302,36 @@ def split_run(entries, exits, transit=(0.0, math.inf), max_spacing: float = math
     return None
 
 
+def vehicle_groups(entries, exits, max_gap_s: float, transit=(0.0, math.inf),
+                   max_spacing: float = math.inf) -> list:
+    """Every vehicle's entries: each run of entries (:func:`entry_runs`) cut into its
+    vehicles (:func:`split_run`), in order.
+
+    Parameters
+    ----------
+    entries, exits : sequence of float
+        Entry and exit passage times, sorted, s.
+    max_gap_s : float
+    transit : (float, float)
+        The plausible range of an axle's time on the span, s.
+    max_spacing : float
+        The widest axle spacing of one vehicle over the span's length.
+
+    Returns
+    -------
+    list of ndarray
+    """
+    e = np.asarray(entries, float)
+    out = []
+    for run in entry_runs(e, max_gap_s):
+        rest = e[run]
+        while rest.size:
+            k = split_run(rest, exits, transit, max_spacing) or rest.size
+            out.append(rest[:k])
+            rest = rest[k:]
+    return out
+
+
 def first_vehicle(entries, exits, max_gap_s: float, until_s: float, final: bool = False,
                   transit=(0.0, math.inf), horizon_s: float = math.inf,
                   ended: bool | None = None, max_spacing: float = math.inf):
@@ -365,20 +396,21 @@ def first_vehicle(entries, exits, max_gap_s: float, until_s: float, final: bool 
 
 
 def group_axles(entry_s: np.ndarray, exit_s: np.ndarray, max_gap_s: float = MAX_AXLE_GAP_S,
-                span: float | None = None):
+                span: float | None = None, max_spacing_m: float = math.inf):
     """Vehicles from axle-detector times: [(entry times, exit times)] per vehicle.
 
-    Consecutive entry passages closer than ``max_gap_s`` belong to one vehicle; its exits
-    are paired with its entries by the geometry (:func:`entry_runs`, :func:`pair_exits`),
-    within the plausible transit times of a ``span`` m span if given. A vehicle with an
-    axle without exit is left out.
+    Consecutive entry passages closer than ``max_gap_s`` belong to one vehicle, unless a
+    gap between them is wider than ``max_spacing_m`` at the vehicle's speed (given a
+    ``span``: :func:`vehicle_groups`); its exits are paired with its entries by the geometry
+    (:func:`pair_exits`), within the plausible transit times of a ``span`` m span if given.
+    A vehicle with an axle without exit is left out.
     """
     entry_s = np.sort(np.asarray(entry_s, float))
     exit_s = np.sort(np.asarray(exit_s, float))
     transit = (0.0, math.inf) if span is None else transit_range(span)
+    ratio = math.inf if span is None else max_spacing_m / span
     groups = []
-    for run in entry_runs(entry_s, max_gap_s):
-        ent = entry_s[run]
+    for ent in vehicle_groups(entry_s, exit_s, max_gap_s, transit, ratio):
         ext = vehicle_exits(ent, exit_s, transit)
         if ext is not None:
             groups.append((ent, np.asarray(ext, float)))

@@ -96,6 +96,10 @@ def test_vehicles_on_the_span_together_are_estimated_jointly(kind, others):
     a, results = _assess(blocks, passages)
     assert _reasons(a) == [] and len(results) == len(event.vehicles), kind
     assert len({r.event for r in results}) == 1 and a.counters["events"] == 1
+    # the characteristic values of the multiple-presence events apart (none single yet)
+    ch = results[0].characteristic
+    assert ch["multiple.fdaf.mean"].value == ch["fdaf.mean"].value == results[0].estimate.fdaf
+    assert not any(k.startswith("single.") for k in ch)
     e = results[0].estimate
     assert e.event_vehicles == len(event.vehicles)
     for name, true in (("daf", truth.daf), ("fdaf", truth.fdaf),
