@@ -21,7 +21,9 @@ road:
 - vehicles in the truth, assessed, not assessed by reason, lost (the goal: none lost);
 - assessed crossings whose axles are not one vehicle's (a silent merge);
 - per kind of event (single-vehicle and multiple-presence events with a truck of over 100
-  kN; ``light``: events of light vehicles only, cars, whose FDAF is of no consequence), the
+  kN, and of the single ones those of the fleet's five-axle truck, what the one-at-a-time
+  figures of docs/ACCURACY.md are of; ``light``: events of light vehicles only, cars, whose
+  FDAF is of no consequence), the
   |error| of the event's FDAF (median, p95) and of FDAF/DAF (%, p95) against the truth of its
   load event, the coverage of the stated 95 % intervals of FDAF and FDAF/DAF, and the events
   whose vehicles the assessment grouped unlike the truth;
@@ -54,6 +56,7 @@ EXE = str(Path(sys.executable).parent / "spanwise")
 CASES = {"mixed": (600.0, 0.2), "following": (600.0, 0.7), "dense": (1500.0, 0.2)}
 Z95 = 1.959964
 TRUCK_N = 100e3  # a truck: heavier than this (the library's cars weigh 14 kN)
+FLEET_TRUCK = "5-axle articulated truck (Table 1)"  # the one-at-a-time traffic's truck
 
 
 def run_case(case: str, road: str, crossings: int, seed: int,
@@ -142,7 +145,8 @@ def score(rows, flagged, truths, omitted=frozenset()) -> dict:
     for k, i in of_row.items():
         events.setdefault(rows[i]["event"], []).append(k)
     kinds = {name: {"fdaf": [], "sc": [], "fdaf_in": [], "sc_in": [], "regrouped": 0,
-                    "gvw": [], "gvw_in": []} for name in ("single", "multiple", "light")}
+                    "gvw": [], "gvw_in": [], "gvw_z": []}
+             for name in ("single", "single_fleet", "multiple", "light")}
     for ks in events.values():
         ks.sort(key=lambda k: te[k])
         r = rows[of_row[ks[0]]]
@@ -150,22 +154,27 @@ def score(rows, flagged, truths, omitted=frozenset()) -> dict:
         truck = any(truths[k].gvw_N > TRUCK_N for k in ks)
         together = len(tr.event_crossings) > 1  # the truth's: light vehicles left out count
         kind = kinds[("multiple" if together else "single") if truck else "light"]
+        # the fleet's trucks alone: what the one-at-a-time figures are of
+        fleet = not together and tr.vehicle == FLEET_TRUCK
         seen = sorted(c for c in tr.event_crossings if c not in omitted)
         if sorted(int(truths[k].crossing) for k in ks) != seen or len(
                 ks) != int(r["event_vehicles"]):
             kind["regrouped"] += 1
             continue
-        e, sd = float(r["fdaf"]), float(r["fdaf_sd"])
-        kind["fdaf"].append(abs(e - tr.event_fdaf))
-        kind["fdaf_in"].append(abs(e - tr.event_fdaf) <= Z95 * sd)
-        s, ssd = float(r["safety_coefficient"]), float(r["safety_sd"])
-        kind["sc"].append(100 * abs(s / tr.event_safety_coefficient - 1))
-        kind["sc_in"].append(abs(s - tr.event_safety_coefficient) <= Z95 * ssd)
-        for k in ks:
-            if truths[k].gvw_N > TRUCK_N:
-                w, w_sd = (float(rows[of_row[k]][c]) * 1e3 for c in ("gvw_kN", "gvw_sd_kN"))
-                kind["gvw"].append(100 * abs(w / truths[k].gvw_N - 1))
-                kind["gvw_in"].append(abs(w - truths[k].gvw_N) <= Z95 * w_sd)
+        for kd in (kind, kinds["single_fleet"]) if fleet else (kind,):
+            e, sd = float(r["fdaf"]), float(r["fdaf_sd"])
+            kd["fdaf"].append(abs(e - tr.event_fdaf))
+            kd["fdaf_in"].append(abs(e - tr.event_fdaf) <= Z95 * sd)
+            s, ssd = float(r["safety_coefficient"]), float(r["safety_sd"])
+            kd["sc"].append(100 * abs(s / tr.event_safety_coefficient - 1))
+            kd["sc_in"].append(abs(s - tr.event_safety_coefficient) <= Z95 * ssd)
+            for k in ks:
+                if truths[k].gvw_N > TRUCK_N:
+                    w, w_sd = (float(rows[of_row[k]][c]) * 1e3
+                               for c in ("gvw_kN", "gvw_sd_kN"))
+                    kd["gvw"].append(100 * abs(w / truths[k].gvw_N - 1))
+                    kd["gvw_in"].append(abs(w - truths[k].gvw_N) <= Z95 * w_sd)
+                    kd["gvw_z"].append(abs(w - truths[k].gvw_N) / w_sd)
 
     def stats(v):
         v = np.asarray(v, float)
@@ -183,7 +192,8 @@ def score(rows, flagged, truths, omitted=frozenset()) -> dict:
             "fdaf_in_95": float(np.mean(kd["fdaf_in"])) if kd["fdaf_in"] else None,
             "safety_in_95": float(np.mean(kd["sc_in"])) if kd["sc_in"] else None,
             "truck_gvw_abs_error_pct": stats(kd["gvw"]),
-            "truck_gvw_in_95": float(np.mean(kd["gvw_in"])) if kd["gvw_in"] else None}
+            "truck_gvw_in_95": float(np.mean(kd["gvw_in"])) if kd["gvw_in"] else None,
+            "truck_gvw_abs_z": stats(kd["gvw_z"])}
             for name, kd in kinds.items()},
     }
 
@@ -202,6 +212,7 @@ def _line(o: dict) -> str:
             f"not assessed {sum(o['not_assessed'].values())} {o['not_assessed']}, lost "
             f"{o['lost']}, merged {o['assessed_not_one_vehicle']}\n"
             f"            single   {ev(o['single_events'])}\n"
+            f"              fleet  {ev(o['single_fleet_events'])}\n"
             f"            multiple {ev(o['multiple_events'])}\n"
             f"            light    {ev(o['light_events'])}")
 

@@ -680,6 +680,7 @@ def estimate_event(model: EstimatorModel, t_s: np.ndarray, strain: np.ndarray, v
         by_gauge = np.sqrt(np.where(cnt > 0, (ym - fit) ** 2, 0.0).sum(axis=0)
                            / (cnt > 0).sum(axis=0))
     # each vehicle's loads and weight (its block of the static loads' covariance)
+    k_w *= model.event_weight_scale if len(geo) > 1 else 1.0
     cov = Ps[-1][ip, ip] * k_w**2
     found, a = [], 0
     for lane, speed, t0, offs, ent, ext in geo:

@@ -68,6 +68,13 @@ class EstimatorModel:
         crossings of four development seeds (5-8), classes A and B, 1 and 3 microstrain,
         divided by 1.96 (``benchmarks/bench_accuracy.py --calibrate``); the coverage on
         other seeds is what docs/ACCURACY.md reports.
+    event_weight_scale : float
+        A further factor on each vehicle's weight sd in an event of several vehicles: there
+        the static loads of the vehicles are told apart only by how their positions differ
+        over time, which the single-vehicle calibration does not see. Fitted the same way
+        on mixed traffic of two development seeds (5 and 6: the mixed and following cases of
+        ``benchmarks/bench_traffic.py``, roads A and B, 916 truck weights): the 95th
+        percentile of |error| / sd was 2.57, 1.31 times 1.96.
     zero_sd : float
         Prior standard deviation of each gauge's zero b_g once the crossing's record has
         been zeroed on its quiet start (plain ratio): broad, so that the filter learns the
@@ -88,6 +95,7 @@ class EstimatorModel:
     load_prior: tuple[float, float] = (80e3, 60e3)
     mode_q: float = 1e-4
     sd_scale: tuple[float, float, float, float] = (0.483, 0.405, 1.09, 0.309)
+    event_weight_scale: float = 1.31
     zero_sd: float = 10e-6
     drift_sd: float = 20e-6 / 60.0
 
