@@ -171,7 +171,7 @@ def sim_options(f):
         click.option("--following-share", type=Number("", 0.0, 1.0, high_open=True),
                      default=DEFAULT_FOLLOWING_SHARE, show_default=True,
                      help="Mixed traffic: share of vehicles following their leader closely "
-                          "(time headway 0.5-2 s), from 0 to below 1."),
+                          "(0.5-2 s behind its last axle), from 0 to below 1."),
         click.option("--seed", type=SEED, default=0, show_default=True, help="Seed."),
         click.option("--frame-samples", type=Whole(1, 1_000_000), default=50, show_default=True,
                      help="Samples per strain frame."),

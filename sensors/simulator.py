@@ -16,7 +16,9 @@ directions, a lane each with its own road profile, following and meeting: the ve
 time on the span (first axle entry to last axle exit, plus ``min_gap``) overlaps make one
 **event**, simulated by :func:`assess.model.event.simulate_event` from the beam's state left
 by the free vibration since the previous event; each lane has its own pair of axle detectors
-(:data:`LANE_DETECTORS`), and every vehicle its own truth with the factors of its event.
+(:data:`LANE_DETECTORS`), and every vehicle its own truth: the factors of its own passage,
+and those of its **load event** (the vehicles on the span together, as the assessment sees
+them: :func:`assess.model.event.load_events`).
 
 :meth:`BridgeSimulation.events` yields, in time order of their data, ``("strain",
 StrainBlock)``, ``("axle", AxleEvent)`` and ``("truth", dict)`` items, and, when the

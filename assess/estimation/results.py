@@ -159,7 +159,8 @@ def paired_line(r, truth, fdaf_in: bool) -> str:
     Returns
     -------
     str
-        The cells, then the quality: "ok" or what is flagged (:func:`quality_flag`).
+        The cells, then the quality: "ok" or what is flagged (:func:`quality_flag`); then,
+        for an event of several vehicles, the event and its number of vehicles.
     """
     e, tr = r.estimate, truth
     return (f"{r.crossing:3d} {ms_to_kmh(e.speed):5.1f} "
@@ -167,7 +168,9 @@ def paired_line(r, truth, fdaf_in: bool) -> str:
             f"{e.daf:6.4f}/{tr.event_daf:6.4f} {e.fdaf:6.4f}/{tr.event_fdaf:6.4f} "
             f"{e.cop:5.2f}/{tr.event_cop_m:5.2f} "
             f"{e.safety_coefficient:7.4f}/{tr.event_safety_coefficient:7.4f} "
-            f"{'yes' if fdaf_in else 'no':>8}  {quality_flag(r.quality) or 'ok'}")
+            f"{'yes' if fdaf_in else 'no':>8}  {quality_flag(r.quality) or 'ok'}"
+            + (f"  (event {r.event}: {e.event_vehicles} vehicles)" if e.event_vehicles > 1
+               else ""))
 
 
 def anomaly_lines(counters: dict) -> list[str]:
