@@ -104,6 +104,9 @@ def node(span, mass_per_length, youngs_modulus, inertia, damping, bridge_file, b
     Subscribes to the bridge's strain and axle streams, publishes each crossing's assessment
     on spanwise/<name>/assessment and the node's status every second, records every input and
     output to node.mcap and logs the view to node.rrd (open it with `rerun node.rrd`).
+    Vehicles on the span together (following, meeting) are one event, estimated jointly:
+    each vehicle's assessment carries the event's factors; a crossing that cannot be
+    assessed is printed as an event line with its reason.
     """
     from assess.estimation.ingest import assessor_for
     from assess.estimation.results import result_line
