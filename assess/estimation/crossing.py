@@ -322,11 +322,15 @@ def vehicle_groups(entries, exits, max_gap_s: float, transit=(0.0, math.inf),
     list of ndarray
     """
     e = np.asarray(entries, float)
+    x = np.asarray(exits, float)
     out = []
     for run in entry_runs(e, max_gap_s):
         rest = e[run]
+        # the exits the run's axles can have (pair_exits' own window), not a whole record's
+        near = x[np.searchsorted(x, rest[0] + transit[0]):
+                 np.searchsorted(x, rest[-1] + transit[1], side="right")]
         while rest.size:
-            k = split_run(rest, exits, transit, max_spacing) or rest.size
+            k = split_run(rest, near, transit, max_spacing) or rest.size
             out.append(rest[:k])
             rest = rest[k:]
     return out

@@ -220,6 +220,11 @@ class CrossingResult:
             object.__setattr__(self, "event", self.crossing)
 
 
+def _kind(vehicles: int) -> str:
+    """The characteristic values' prefix of an event of ``vehicles`` vehicles."""
+    return "single." if vehicles == 1 else "multiple."
+
+
 @dataclass
 class _Member:
     """A vehicle decided and waiting for its event to close: its passages, lane, when it
@@ -348,6 +353,7 @@ class OnlineAssessor:
         # (FDAF, FDAF/DAF, vehicles) of the latest `window` events, for the characteristic
         # values
         self.history: deque[tuple[float, float, int]] = deque(maxlen=window)
+        self._by_kind: dict[str, dict] = {}  # the latest characteristic values of each kind
         self._reset_record()
         self._clear_passages()
         self._gen = 0  # the sensor's run the record belongs to
@@ -378,7 +384,7 @@ class OnlineAssessor:
     def _reset_record(self) -> None:
         # the vehicles of the event being gathered (both lanes), when its last vehicle
         # leaves the span, and when the previous event's did (a new record has a new
-        # clock: none of them)
+        # clock: none of them; the strain-only path has no events and leaves them so)
         self._event: list[_Member] = []
         self._event_end = -math.inf
         self._last_event_end = -math.inf
@@ -714,13 +720,8 @@ class OnlineAssessor:
         be assessed or it has more than ``MAX_EVENT_AXLES`` axles, none (each counted with
         its reason, the others as ``multiple_presence``)."""
         ev, self._event = self._event, []
-        end, self._event_end = self._event_end, -math.inf
-        try:
-            return self._judge_event(ev)
-        finally:
-            self._last_event_end = end  # (after: the window of this one starts before it)
-
-    def _judge_event(self, ev: list[_Member]) -> list[CrossingResult]:
+        since, self._last_event_end = self._last_event_end, self._event_end
+        self._event_end = -math.inf
         if not ev:
             return []
         bad = [m for m in ev if m.reason]
@@ -740,7 +741,7 @@ class OnlineAssessor:
                         f"together, {span} ({why})", "detectors", m.entries, m.exits, m.lane)
             return []
         return self._assess([(np.array(m.entries), np.array(m.exits), m.lane) for m in ev],
-                            "detectors")
+                            "detectors", since)
 
     def _not_one_vehicle(self, entries, exits) -> str:
         """Why these passages cannot be one vehicle (:data:`MAX_VEHICLE_AXLES`,
@@ -893,15 +894,15 @@ class OnlineAssessor:
         for why in excluded.values():
             self.counters[f"gauge_{why}"] += 1
 
-    def _assess(self, vehicles, how) -> list[CrossingResult]:
+    def _assess(self, vehicles, how, since: float = -math.inf) -> list[CrossingResult]:
         """Assess one event: ``vehicles`` [(entry_s, exit_s, lane)] on the span together
         (:func:`~assess.estimation.crossing.estimate_event`), on the record from
-        ``pre_s`` before the first entry (but not before the previous event left the
-        span: the quiet record the zero is taken from) to ``post_s`` after the last exit;
-        one result per vehicle, or none (counted, with the reason)."""
+        ``pre_s`` before the first entry (but not before ``since``, when the previous event
+        left the span: the quiet record the zero is taken from) to ``post_s`` after the last
+        exit; one result per vehicle, or none (counted, with the reason)."""
         t_in = min(float(e[0]) for e, _, _ in vehicles)
         t_out = max(float(x[-1]) for _, x, _ in vehicles)
-        t, y = self._window(max(t_in - self.pre_s, self._last_event_end), t_out + self.post_s)
+        t, y = self._window(max(t_in - self.pre_s, since), t_out + self.post_s)
         self._zero_steps(t, y, t_in)
         # the window's own tests (on the record as it came: a noise burst is noisy, not
         # spikes), then the gauges carried over as misfits (re-checked below)
@@ -965,29 +966,37 @@ class OnlineAssessor:
         k = self.counters["crossings"]
         self.counters["crossings"] += len(vehicles)
         self.counters["events"] += 1
+        full = len(self.history) == self.history.maxlen
+        gone = _kind(self.history[0][2]) if full else None  # the event it pushes out
         self.history.append((e.fdaf, e.safety_coefficient, len(vehicles)))
-        ch = self._characteristic(k)
+        ch = self._characteristic(k, {"", _kind(len(vehicles)), gone})
         return [CrossingResult(self.crossing_base + k + j, how, np.asarray(en), np.asarray(ex),
                                e.for_vehicle(j), ch, quality, self.crossing_base + k)
                 for j, (en, ex, _) in enumerate(vehicles)]
 
-    def _characteristic(self, seed: int) -> dict[str, Characteristic]:
+    def _characteristic(self, seed: int, changed: set) -> dict[str, Characteristic]:
         """The characteristic values (:func:`characteristic_values`) of FDAF and FDAF/DAF
         over the events in :attr:`history`: all of them (``fdaf.q95``, ...), and the
         single-vehicle and multiple-presence events apart (``single.fdaf.q95``,
-        ``multiple.fdaf.q95``, ...)."""
+        ``multiple.fdaf.q95``, ...). Only the ``changed`` kinds ("", "single.",
+        "multiple.": those an event came into or left) are bootstrapped again; the other's
+        values are the ones it last had (its events are the same)."""
         h = np.array(self.history, float)
-        ch = {}
         for prefix, sel in (("", slice(None)), ("single.", h[:, 2] == 1),
                             ("multiple.", h[:, 2] > 1)):
+            if prefix not in changed:
+                continue
+            kind = {}
             for col, name in ((0, "fdaf"), (1, "safety")):
                 vals = h[sel, col]
                 if prefix and vals.size == 0:
                     continue
                 for stat, c in characteristic_values(vals, resamples=500,
                                                      rng=np.random.default_rng(seed)).items():
-                    ch[f"{prefix}{name}.{stat}"] = c
-        return ch
+                    kind[f"{prefix}{name}.{stat}"] = c
+            self._by_kind[prefix] = kind
+        return {k: c for p in ("", "single.", "multiple.") for k, c in
+                self._by_kind.get(p, {}).items()}
 
     def _zero_steps(self, t, y, t_entry: float) -> None:
         """Count gauges whose zero (the median of the quiet record before ``t_entry``) moved

@@ -115,6 +115,12 @@ def not_assessed_row(n) -> dict:
             "axles": int(n.entry_s.size), "detail": n.detail}
 
 
+def _together(r) -> str:
+    """"  (event 12: 3 vehicles)" for a result of an event of several vehicles, else ""."""
+    n = r.estimate.event_vehicles
+    return f"  (event {r.event}: {n} vehicles)" if n > 1 else ""
+
+
 def result_line(r) -> str:
     """The one-line summary of an assessed crossing that the node and ``assess`` print.
 
@@ -134,12 +140,10 @@ def result_line(r) -> str:
     e = r.estimate
     flag = quality_flag(r.quality)
     lane = " backward" if e.lane == "backward" else ""
-    together = (f"  (event {r.event}: {e.event_vehicles} vehicles)"
-                if e.event_vehicles > 1 else "")
     return (f"crossing {r.crossing:3d}{lane}  {ms_to_kmh(e.speed):5.1f} km/h  "
             f"GVW {e.gross_weight / KN:6.1f} kN  DAF {e.daf:.4f}  FDAF {e.fdaf:.4f} "
             f"+- {_Z95_PRINTED * e.fdaf_sd:.4f}  COP {e.cop:5.2f} m  "
-            f"FDAF/DAF {e.safety_coefficient:.4f}" + together + (f"  {flag}" if flag else ""))
+            f"FDAF/DAF {e.safety_coefficient:.4f}" + _together(r) + (f"  {flag}" if flag else ""))
 
 
 def paired_line(r, truth, fdaf_in: bool) -> str:
@@ -169,8 +173,7 @@ def paired_line(r, truth, fdaf_in: bool) -> str:
             f"{e.cop:5.2f}/{tr.event_cop_m:5.2f} "
             f"{e.safety_coefficient:7.4f}/{tr.event_safety_coefficient:7.4f} "
             f"{'yes' if fdaf_in else 'no':>8}  {quality_flag(r.quality) or 'ok'}"
-            + (f"  (event {r.event}: {e.event_vehicles} vehicles)" if e.event_vehicles > 1
-               else ""))
+            + _together(r))
 
 
 def anomaly_lines(counters: dict) -> list[str]:
