@@ -1,13 +1,14 @@
 """One crossing from gauge strains and axle passages: moment field, DAF, FDAF, COP, weight.
 
 The axle detectors at the span's ends give each axle's entry and exit times, hence the speed
-and the axle spacing, hence every axle's position at every instant. A Kalman filter
-(filterpy) on the model of :mod:`assess.estimation.statespace` runs over the crossing's
-samples, a Rauch-Tung-Striebel smoother uses the whole record, and the smoothed axle forces
-and modal states give M(x, t) along the whole span (Eqs. 14-16), its maximum and where it
-occurs, and - from the identified static loads (bridge weigh-in-motion) - the static
-reference of the DAF and FDAF. Missing samples (NaN) are handled by the filter: their
-measurement rows carry no information (an infinite variance), not interpolated values.
+and the axle spacing, hence every axle's position at every instant. A Kalman filter on the
+model of :mod:`assess.estimation.statespace` runs over the crossing's samples, a
+Rauch-Tung-Striebel smoother uses the whole record (both compiled in
+:mod:`assess.estimation.kalman`, filterpy's filter and smoother their reference), and the
+smoothed axle forces and modal states give M(x, t) along the whole span (Eqs. 14-16), its
+maximum and where it occurs, and - from the identified static loads (bridge weigh-in-motion)
+- the static reference of the DAF and FDAF. Missing samples (NaN) are handled by the filter:
+their measurement rows carry no information (an infinite variance), not interpolated values.
 """
 
 from __future__ import annotations
@@ -17,9 +18,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from filterpy.kalman import batch_filter, rts_smoother
 
 from assess.errors import ConfigError
+from assess.estimation.kalman import filter_steps, smooth
 from assess.estimation.statespace import (
     EstimatorModel,
     measurement_matrix,
@@ -30,8 +31,8 @@ from assess.model.beam import mode_shapes
 from assess.model.moment import (
     field_maximum,
     influence_line,
+    moment_field,
     section_grid,
-    static_moment,
 )
 
 __all__ = ["LANES", "MAX_AXLE_GAP_S", "PLAUSIBLE_SPEED_MS", "CrossingEstimate", "Vehicle",
@@ -492,8 +493,8 @@ def _forward(model: EstimatorModel, t_s, strain, vehicles, noise_sd, decimate, l
     dim = 2 * N + 2 * na + G
     ip = slice(2 * N, 2 * N + na)  # static loads
     ib = slice(2 * N + 2 * na, dim)  # the gauges' zeros b_g, after zeroing
-    x0 = np.zeros((dim, 1))
-    x0[ip, 0] = model.load_prior[0]
+    x0 = np.zeros(dim)
+    x0[ip] = model.load_prior[0]
     P0 = np.zeros(dim)
     P0[:N] = (1e-3) ** 2
     P0[N:2 * N] = (1e-2) ** 2
@@ -506,8 +507,7 @@ def _forward(model: EstimatorModel, t_s, strain, vehicles, noise_sd, decimate, l
     Hs = measurement_matrix(model, pos, zeros=True)
     # a missing gauge (no finite sample in a block) carries no information: huge variance
     r = np.where(cnt > 0, noise_sd**2 / np.maximum(cnt, 1), 1e12 * noise_sd**2)
-    Rs = r[:, :, None] * np.eye(r.shape[1])
-    zs = np.where(cnt > 0, ym - zero, 0.0)[:, :, None]
+    zs = np.where(cnt > 0, ym - zero, 0.0)
     # Until an axle reaches the span the dynamic forces touch nothing (their rows of F and
     # H are zero) and stay at their stationary prior, so the steps before the first entry
     # are filtered once and shared by every candidate force level.
@@ -517,29 +517,33 @@ def _forward(model: EstimatorModel, t_s, strain, vehicles, noise_sd, decimate, l
     k0 = min(max(k0, 1), zs.shape[0] - 1)
     P0[fb] = levels[0] ** 2
     _, Q = transition(model, dt, pos[:1], pg, force_sd=levels[0], zeros=True)
-    Qs0 = np.broadcast_to(Q, (k0,) + Q.shape)
-    pre = batch_filter(x0, np.diag(P0), zs[:k0], Fs[:k0], Qs0, Hs[:k0], Rs[:k0],
-                       update_first=True)
-    x_in, P_in = pre[2][-1], pre[3][-1].copy()
-    best_ll = -np.inf
+    x_in, P_in = x0.copy(), np.diag(P0)
+    n_t = zs.shape[0]
+    # two sets of filter outputs: the best level so far and the one being run
+    sets = [(np.empty((n_t, dim)), np.empty((n_t, dim, dim)), np.empty((n_t, dim, dim)))
+            for _ in range(2 if len(levels) > 1 else 1)]
+    filter_steps(x_in, P_in, zs[:k0], Fs[:k0], Q, Hs[:k0], r[:k0],
+                 out=tuple(a[:k0] for a in sets[0]))
+    for a, b in zip(sets[0], sets[-1], strict=True):
+        b[:k0] = a[:k0]
+    best_ll, cur = -np.inf, 0
     for fsd in levels:
         P_in[fb, fb] = np.eye(na) * fsd**2
         _, Q = transition(model, dt, pos[:1], pg, force_sd=fsd, zeros=True)
-        Q_all = np.broadcast_to(Q, Fs.shape)
-        out = batch_filter(x_in, P_in, zs[k0:], Fs[k0:], Q_all[k0:], Hs[k0:], Rs[k0:],
-                           update_first=True)
-        Xp = np.concatenate([x_in[None], out[2][:-1]])
-        Pp = np.concatenate([P_in[None], out[3][:-1]])
-        ll = _log_likelihood(zs[k0:], Hs[k0:], Rs[k0:], Xp, Pp)
+        ll = filter_steps(x_in.copy(), P_in.copy(), zs[k0:], Fs[k0:], Q, Hs[k0:], r[k0:],
+                          out=tuple(a[k0:] for a in sets[cur]))[3]
         if ll > best_ll:
-            best_ll, Qs, force_sd = ll, Q_all, fsd
-            Pf_pre = pre[1].copy()
-            Pf_pre[:, fb, fb] = np.eye(na) * fsd**2
-            Xf = np.concatenate([pre[0], out[0]])
-            Pf = np.concatenate([Pf_pre, out[1]])
+            best_ll, best, force_sd = ll, cur, fsd
+            cur = 1 - cur if len(sets) > 1 else cur
+    Xf, Pf, Pp = sets[best]
+    # the shared steps at the chosen level: before the first entry the dynamic forces are
+    # uncorrelated with everything else and stationary, at the level's variance in the
+    # filtered and the predicted covariances alike (F P F' + Q of their block is
+    # a^2 sd^2 + (1 - a^2) sd^2)
+    Pf[:k0, fb, fb] = Pp[:k0, fb, fb] = np.eye(na) * force_sd**2
     return dict(L=L, geo=geo, vel=vel, ym=ym, cnt=cnt, tm=tm, dt=dt, na=na, N=N,
                 dim=dim, ip=ip, ib=ib, zero=zero, t_first=t_first, pos=pos, Fs=Fs, Hs=Hs,
-                Xf=Xf, Pf=Pf, Qs=Qs, force_sd=force_sd, log_likelihood=best_ll)
+                Xf=Xf, Pf=Pf, Pp=Pp, force_sd=force_sd, log_likelihood=best_ll)
 
 
 def crossing_log_likelihood(model: EstimatorModel, t_s, strain, entry_s, exit_s,
@@ -621,9 +625,8 @@ def estimate_event(model: EstimatorModel, t_s: np.ndarray, strain: np.ndarray, v
         out[:n_m] = moment_rows(model, np.array([x]), ax)[0]
         return out
 
-    Xf, Pf, Qs, force_sd = f["Xf"], f["Pf"], f["Qs"], f["force_sd"]
-    Xs, Ps, Ks, _ = rts_smoother(Xf, Pf, Fs, Qs)
-    X = Xs[:, :, 0]
+    sm = smooth(f["Xf"], f["Pf"], f["Pp"], Fs)
+    X, force_sd = sm.X, f["force_sd"]
     q, qd = X[:, :N], X[:, N:2 * N]
     P_hat = X[-1, ip]
     forces = X[:, ip] + X[:, 2 * N + na:n_m]
@@ -644,14 +647,14 @@ def estimate_event(model: EstimatorModel, t_s: np.ndarray, strain: np.ndarray, v
     # the axles' positions of its own maximum)
     n1 = min(int(round(t_best / dt)), X.shape[0] - 1)
     n2 = min(int(round(t_mid / dt)), X.shape[0] - 1)
+    P1, P2, C12 = sm.covariances(n1, n2)
     h1 = rows(xs[g], pos[n1])
     h2 = rows(xs[i_mid], pos[n2])
     h_ref = np.zeros(dim)
     h_ref[ip] = influence_line(np.array([L / 2]), pos[0] + vel * t_ref, L)[:, 0]
-    C12 = _cross_covariance(Ps, Ks, n1, n2)
 
     def sd(g1, g2):
-        v = g1 @ Ps[n1] @ g1 + g2 @ Ps[n2] @ g2 + 2 * g1 @ C12 @ g2
+        v = g1 @ P1 @ g1 + g2 @ P2 @ g2 + 2 * g1 @ C12 @ g2
         return math.sqrt(max(float(v), 0.0))
 
     if not (ref > 0 and mid > 0):  # nothing loaded the span: no factor to report
@@ -666,7 +669,7 @@ def estimate_event(model: EstimatorModel, t_s: np.ndarray, strain: np.ndarray, v
     # -- the field for display and the COP interval
     xd = section_grid(L, display_spacing)
     Md = _moment_field(xd, model, forces, pos, qdd)
-    M1 = math.sqrt(max(float(h1 @ Ps[n1] @ h1), 0.0))  # sd of the maximum, N m
+    M1 = math.sqrt(max(float(h1 @ P1 @ h1), 0.0))  # sd of the maximum, N m
     near = np.abs(xs - xs[g]) <= 4.0
     env_near = _moment_field(xs[near], model, forces, pos, qdd).max(axis=0)
     inside = xs[near][env_near >= best - 1.959964 * M1]
@@ -685,7 +688,7 @@ def estimate_event(model: EstimatorModel, t_s: np.ndarray, strain: np.ndarray, v
                            / (cnt > 0).sum(axis=0))
     # each vehicle's loads and weight (its block of the static loads' covariance)
     k_w *= model.event_weight_scale if len(geo) > 1 else 1.0
-    cov = Ps[-1][ip, ip] * k_w**2
+    cov = f["Pf"][-1][ip, ip] * k_w**2  # (the last step's smoothed = filtered)
     found, a = [], 0
     for lane, speed, t0, offs, ent, ext in geo:
         blk = slice(a, a + offs.size)
@@ -711,30 +714,7 @@ def estimate_event(model: EstimatorModel, t_s: np.ndarray, strain: np.ndarray, v
         vehicles=tuple(found))
 
 
-def _log_likelihood(zs, Hs, Rs, Xp, Pp) -> float:
-    """log p(z_0..z_n | earlier data) of a filter run, from the predictions Xp[k], Pp[k] of
-    step k (up to a constant)."""
-    H = Hs
-    v = zs[:, :, 0] - np.einsum("tgd,td->tg", H, Xp[:, :, 0])
-    S = H @ Pp @ np.swapaxes(H, 1, 2) + Rs
-    _, logdet = np.linalg.slogdet(S)
-    return float(-0.5 * (np.einsum("tg,tg->", v, np.linalg.solve(S, v[..., None])[..., 0])
-                         + logdet.sum()))
-
-
-def _cross_covariance(Ps, Ks, n1, n2):
-    """Cov(s_n1, s_n2 | all data) of the RTS smoother: C_n1 ... C_{n2-1} P_n2 for n1 <= n2,
-    C the smoother gains (the lag-k smoothed cross-covariance of the Gauss-Markov chain)."""
-    if n1 > n2:
-        return _cross_covariance(Ps, Ks, n2, n1).T
-    A = Ps[n2]
-    for k in range(n2 - 1, n1 - 1, -1):
-        A = Ks[k] @ A
-    return A
-
-
 def _moment_field(xs, model: EstimatorModel, forces, pos, qdd):
-    """M(x, t) (n_t, n_x) from forces, positions and modal accelerations (Eqs. 14-16)."""
-    S = mode_shapes(xs, model.beam.span, model.modes)
-    return (static_moment(xs, np.maximum(forces, 0.0), pos, model.beam.span)
-            - (qdd * model.kappa) @ S.T)
+    """M(x, t) (n_t, n_x) from forces (negative ones as zero: a tyre cannot pull), positions
+    and modal accelerations (Eqs. 14-16)."""
+    return moment_field(xs, model.beam.span, model.kappa, pos, np.maximum(forces, 0.0), qdd)

@@ -149,8 +149,8 @@ def moment_rows(m: EstimatorModel, x: np.ndarray, axle_x: np.ndarray) -> np.ndar
     rows[..., :N] = S * m.kappa * w**2
     rows[..., N:2 * N] = S * m.kappa * 2 * b.damping * w
     G = np.swapaxes(influence_line(x, axle_x, L), -1, -2)  # (..., n_x, na)
-    GN = np.einsum("xj,...ij->...xi", S * (2 * L / (math.pi**2 * j**2)),
-                   mode_shapes(axle_x, L, N, on_span=True))
+    GN = (S * (2 * L / (math.pi**2 * j**2))) @ np.swapaxes(
+        mode_shapes(axle_x, L, N, on_span=True), -1, -2)
     C = G - GN
     rows[..., 2 * N:2 * N + na] = C
     rows[..., 2 * N + na:] = C

@@ -32,6 +32,7 @@ __all__ = [
     "field_maximum_reference",
     "influence_line",
     "inertial_coefficients",
+    "moment_field",
     "section_grid",
     "static_envelope",
     "static_moment",
@@ -429,6 +430,35 @@ def field_maximum(xs, span, kappa, positions, dt, tyre_forces, modal_load):
         np.ascontiguousarray(tyre_forces), np.ascontiguousarray(modal_load), float(span),
         int(i_mid))
     return float(best), int(g), float(t), float(mid), float(t_mid)
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _moment_field(xs, ST, kappa, X, F, b, L, out):
+    n_t, na = F.shape
+    N = b.shape[1]
+    bk = np.empty(N)
+    S_row = np.empty(N)
+    for n in range(n_t):
+        for j in range(N):
+            bk[j] = kappa[j] * b[n, j]
+        for g in range(xs.shape[0]):
+            for j in range(N):
+                S_row[j] = ST[j, g]
+            out[n, g] = _moment_at(xs[g], X[n], F[n], bk, S_row, L, na, N)
+
+
+def moment_field(xs, span, kappa, positions, tyre_forces, modal_load) -> np.ndarray:
+    """M(x, t_n) (n_t, n_x) at sections ``xs`` and every step, N m (Eqs. 14-16): the tyre
+    forces on the influence line and the modes' inertial moment (arguments as for
+    :func:`field_maximum`). The same as ``static_moment(xs, tyre_forces, positions, span)
+    - (modal_load * kappa) @ mode_shapes(xs, span, N).T``, compiled."""
+    xs = np.ascontiguousarray(xs, dtype=float)
+    F = np.ascontiguousarray(tyre_forces, dtype=float)
+    out = np.empty((F.shape[0], xs.size))
+    _moment_field(xs, _modal_table_T(xs, span, len(kappa)), np.ascontiguousarray(kappa),
+                  np.ascontiguousarray(positions, dtype=float), F,
+                  np.ascontiguousarray(modal_load, dtype=float), float(span), out)
+    return out
 
 
 def field_maximum_reference(xs, span, kappa, positions, dt, tyre_forces, modal_load):

@@ -5,7 +5,7 @@ import pytest
 from filterpy.kalman import batch_filter, rts_smoother
 
 from assess.estimation import EstimatorModel, estimate_crossing, group_axles
-from assess.estimation.crossing import _cross_covariance
+from assess.estimation.kalman import filter_steps, smooth
 from assess.model import beam_preset
 from sensors.daq import MeasurementModel
 from sensors.gauges import default_layout
@@ -13,9 +13,10 @@ from sensors.simulator import BridgeSimulation, TrafficSpec, record_arrays
 
 
 def test_smoothed_cross_covariance_equals_the_joint_posterior(rng):
-    """The lag cross-covariance built from the smoother gains against the exact joint
-    Gaussian posterior of a small linear system (batch least squares in information form):
-    the two are algebraically equal, so they must agree to round-off (1e-9 relative)."""
+    """The smoothed covariances and the lag cross-covariance (from the smoother gains) of
+    the compiled smoother, and filterpy's, against the exact joint Gaussian posterior of a
+    small linear system (batch least squares in information form): the three are
+    algebraically equal, so they must agree to round-off (1e-9 relative)."""
     n, d, m = 6, 3, 2
     F = [np.eye(d) + 0.1 * rng.standard_normal((d, d)) for _ in range(n)]
     Q = np.diag([0.2, 0.1, 0.3])
@@ -25,7 +26,10 @@ def test_smoothed_cross_covariance_equals_the_joint_posterior(rng):
     z = rng.standard_normal((n, m, 1))
     Xf, Pf, _, _ = batch_filter(np.zeros((d, 1)), P0, z, F, [Q] * n, H, [R] * n,
                                 update_first=True)
-    Xs, Ps, Ks, _ = rts_smoother(Xf, Pf, F, [Q] * n)
+    _, Ps, Ks, _ = rts_smoother(Xf, Pf, F, [Q] * n)
+    Xf, Pf, Pp, _ = filter_steps(np.zeros(d), P0.copy(), z[:, :, 0], np.array(F), Q,
+                                 np.array(H), np.full((n, m), 0.5))
+    fast = smooth(Xf, Pf, Pp, np.array(F))
     # joint prior precision of x_0..x_{n-1}: x_{k+1} = F_k x_k + w_k
     A = np.zeros((n * d, n * d))
     Qi, P0i, Ri = np.linalg.inv(Q), np.linalg.inv(P0), np.linalg.inv(R)
@@ -40,10 +44,20 @@ def test_smoothed_cross_covariance_equals_the_joint_posterior(rng):
         i = slice(k * d, (k + 1) * d)
         A[i, i] += H[k].T @ Ri @ H[k]
     C = np.linalg.inv(A)
+    def block(n1, n2):
+        return C[n1 * d:(n1 + 1) * d, n2 * d:(n2 + 1) * d]
+
     for n1, n2 in [(0, 5), (2, 3), (4, 1), (3, 3)]:
-        exact = C[n1 * d:(n1 + 1) * d, n2 * d:(n2 + 1) * d]
-        np.testing.assert_allclose(_cross_covariance(Ps, Ks, n1, n2), exact, rtol=1e-9,
+        lo, hi = min(n1, n2), max(n1, n2)
+        A = Ps[hi]
+        for k in range(hi - 1, lo - 1, -1):
+            A = Ks[k] @ A
+        np.testing.assert_allclose(A if n1 <= n2 else A.T, block(n1, n2), rtol=1e-9,
                                    atol=1e-12)
+        P1, P2, C12 = fast.covariances(n1, n2)
+        np.testing.assert_allclose(C12, block(n1, n2), rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(P1, block(n1, n1), rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(P2, block(n2, n2), rtol=1e-9, atol=1e-12)
 
 
 @pytest.fixture(scope="module")
