@@ -22,6 +22,7 @@ from assess.cli.types import (
     FILTER_NOISE,
     OUT_DIR,
     OUT_FILE,
+    WORKERS,
     Whole,
     non_negative,
     positive,
@@ -145,8 +146,11 @@ def recover_cmd(file, out_file):
                    "assess.rrd [default: runs/assess-<file>].")
 @click.option("--no-rerun", is_flag=True, help="No .rrd view.")
 @click.option("--json", "as_json", is_flag=True, help="Print the crossings as JSON.")
+@click.option("--workers", type=WORKERS, default=None,
+              help="Processes to estimate the crossings on, the same results as on one "
+                   "[default: all cores].")
 def assess_cmd(file, mapping, span, mass_per_length, youngs_modulus, inertia, damping,
-               bridge_file, noise, no_detectors, out_dir, no_rerun, as_json):
+               bridge_file, noise, no_detectors, out_dir, no_rerun, as_json, workers):
     """Assess every crossing of a recording, no network: the live node's answer."""
     from assess.estimation.results import anomaly_lines, result_line, result_row
     from replay.offline import assess_recording
@@ -161,7 +165,8 @@ def assess_cmd(file, mapping, span, mass_per_length, youngs_modulus, inertia, da
                              bridge_file) if given else None
     t = time.perf_counter()
     summary, results = assess_recording(rec, out, beam, noise,
-                                        False if no_detectors else None, not no_rerun)
+                                        False if no_detectors else None, not no_rerun,
+                                        workers=workers)
     if as_json:
         # not rounded: the offline answer is the live node's, bit for bit (docs/REPLAY.md)
         click.echo(json_text([result_row(r) for r in results]))

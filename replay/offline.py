@@ -8,8 +8,10 @@ results (CSV and JSON), an MCAP of inputs and outputs, and a .rrd view.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import math
+import os
 from pathlib import Path
 
 from assess.errors import ConfigError
@@ -21,6 +23,7 @@ from assess.estimation.results import (
     result_row,
 )
 from assess.io.atomic import json_text
+from assess.studies.runner import LocalPool
 from assess.wire.streams import (
     ASSESSMENT,
     AXLES,
@@ -37,7 +40,8 @@ __all__ = ["assess_recording", "describe"]
 
 
 def assess_recording(rec: Recording, out_dir, beam=None, noise_ue: float = 1.0,
-                     detectors: bool | None = None, rerun: bool = True, on_result=None):
+                     detectors: bool | None = None, rerun: bool = True, on_result=None,
+                     workers: int | None = 1):
     """Assess every crossing of a recording (module docstring).
 
     Parameters
@@ -56,6 +60,10 @@ def assess_recording(rec: Recording, out_dir, beam=None, noise_ue: float = 1.0,
         Write the .rrd view.
     on_result : callable or None
         Called with each CrossingResult.
+    workers : int or None
+        Processes to estimate the events on (None: every core); the results are the same
+        as on one, bit for bit (the events are independent, their estimates made on the
+        pool and reported in order: ``OnlineAssessor(estimates=...)``).
 
     Returns
     -------
@@ -80,11 +88,17 @@ def assess_recording(rec: Recording, out_dir, beam=None, noise_ue: float = 1.0,
                           f"detectors (--no-detectors)")
     a = assessor_for(beam, meta.gauge_x_m, meta.gauge_z_m[0], meta.sample_rate_hz, noise_ue,
                      detectors=det, gauge_names=list(meta.gauge_names) or None)
+    n = len(os.sched_getaffinity(0)) if workers is None else int(workers)
+    if n < 1:
+        raise ConfigError(f"workers = {workers!r}: must be a whole number >= 1")
     out = Path(out_dir)
-    node = AssessmentNode(None, rec.bridge or meta.bridge, a, list(meta.gauge_names), out,
-                          rerun=rerun, name="assess", on_result=on_result)
-    items = rec.items if det else [it for it in rec.items if it[0] != AXLES]
-    summary = node.run_offline(items, rec.meta)
+    with contextlib.ExitStack() as stack:
+        if n > 1 and det:  # (the strain-only path finds its crossings in line)
+            a.estimate_on(stack.enter_context(LocalPool(n)), lookahead=2 * n)
+        node = AssessmentNode(None, rec.bridge or meta.bridge, a, list(meta.gauge_names),
+                              out, rerun=rerun, name="assess", on_result=on_result)
+        items = rec.items if det else [it for it in rec.items if it[0] != AXLES]
+        summary = node.run_offline(items, rec.meta)
     rows = [result_row(r) for r in node.results]
     with (out / "crossings.csv").open("w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(RESULT_FIELDS))

@@ -35,6 +35,7 @@ from __future__ import annotations
 import math
 import warnings
 from collections import deque
+from concurrent.futures import Executor, Future
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -295,6 +296,16 @@ class OnlineAssessor:
     min_gauges : int or None
         A crossing with fewer good gauges is not assessed (``too_few_gauges``) [default:
         3, or all of them for an array of fewer than 3].
+    estimates : concurrent.futures.Executor or None
+        Where the events' estimates run (e.g. a process pool: ``spanwise assess --jobs``)
+        [default: in line]. Either way an event's estimate starts as soon as its strain is
+        all in, before the event closes (while a vehicle could still join it), and the
+        results are reported in the order the events close, each exactly as in line: an
+        estimate made ahead is used only for the very inputs (record, gauges, vehicles)
+        the event is assessed on when its turn comes.
+    lookahead : int
+        With ``estimates``, how many closed events may wait for their estimates before
+        :meth:`poll` waits for the oldest.
     """
 
     def __init__(self, model: EstimatorModel, sample_rate: float, noise_sd: float,
@@ -303,7 +314,8 @@ class OnlineAssessor:
                  strain_range: float | None = None, range_factor: float = 2.0,
                  speeds: tuple[float, float] = (5.0 / 3.6, 200.0 / 3.6),
                  gauge_range: float = GAUGE_RANGE, gauge_names=None,
-                 min_gauges: int | None = None):
+                 min_gauges: int | None = None, estimates: Executor | None = None,
+                 lookahead: int = 1):
         if not (sample_rate > 0 and math.isfinite(sample_rate)):
             raise ConfigError(f"sample rate = {sample_rate!r} Hz: must be positive")
         if not noise_sd > 0:
@@ -364,6 +376,18 @@ class OnlineAssessor:
         self._scanned_until = -math.inf
         self._final = False
         self._passages_done = True
+        # closed events in order, each (its estimate's future or None, what reports it)
+        self._pending: deque = deque()
+        # estimates started ahead: vehicles -> (times, strain as estimated, future)
+        self._ahead: dict = {}
+        self.estimate_on(estimates, lookahead)
+
+    def estimate_on(self, estimates: Executor | None, lookahead: int = 1) -> None:
+        """Run the events' estimates on ``estimates`` from now on (None: in line), with up
+        to ``lookahead`` closed events waiting (the class's parameters)."""
+        if not (isinstance(lookahead, int) and lookahead >= 1):
+            raise ConfigError(f"lookahead = {lookahead!r} events: must be an integer >= 1")
+        self._executor, self._lookahead = estimates, lookahead
 
     # -- input ---------------------------------------------------------------------------
     def _clear_passages(self) -> None:
@@ -496,14 +520,16 @@ class OnlineAssessor:
         come after the new run's first frame (the streams need not keep their order); what
         is complete of it is assessed now (its record is)."""
         self.counters["restarts"] += 1
+        done = self._commit(block=True)  # what closed before it, first
         old = object.__new__(OnlineAssessor)
         old.__dict__.update(self.__dict__)  # shares the counters and the results
         old._retired = None
         self._retired = old
+        self._pending, self._ahead = deque(), {}
         self._reset_record()
         self._switch(generation)
         self._t0 = float(t0_s)
-        return old.finish(passages_done=False)
+        return done + old.finish(passages_done=False)
 
     def _end_event(self) -> list[CrossingResult]:
         """The record breaks (a clock jump): the event being gathered is assessed now, or,
@@ -628,8 +654,22 @@ class OnlineAssessor:
         while True:
             r = self._next_detected() if self.detectors else self._next_from_strain()
             if r is None:
-                return out
+                return out + self._commit()
             out.extend(r)
+
+    def _commit(self, block: bool = False) -> list[CrossingResult]:
+        """Report the closed events in order: each whose estimate is done, and the oldest
+        regardless once more than ``lookahead`` wait (all of them with ``block`` or at
+        the end of the stream)."""
+        out = []
+        while self._pending:
+            fut, report = self._pending[0]
+            if not (block or self._final or fut is None or fut.done()
+                    or len(self._pending) > self._lookahead):
+                break
+            self._pending.popleft()
+            out += report()
+        return out
 
     def _record_start(self) -> float:
         return -math.inf if self._t0 is None else self._t0 + self._front / self.fs
@@ -657,7 +697,12 @@ class OnlineAssessor:
             if not self._event:
                 return None
             if not self._final and self.end_s < ev_open:
-                return None  # a vehicle may still join it
+                # a vehicle may still join it: its estimate starts meanwhile, for the
+                # vehicles it has (its strain is all in once they are decided)
+                if not any(m.reason for m in self._event) and sum(
+                        len(m.entries) for m in self._event) <= MAX_EVENT_AXLES:
+                    self._start(self._vehicles(self._event), self._last_event_end)
+                return None
             out = self._close_event()
             if out:
                 return out
@@ -731,17 +776,68 @@ class OnlineAssessor:
             why = ("; ".join(f"{m.lane} vehicle at {m.entries[0]:.2f} s {m.reason}"
                              for m in bad) if bad else
                    f"{n_axles} axles in all, at most {MAX_EVENT_AXLES}")
-            for m in ev:
-                if m.reason:
-                    self._not_assessed(m.reason, m.detail, "detectors", m.entries, m.exits,
-                                       m.lane)
-                else:
-                    self._not_assessed(
-                        "multiple_presence", f"one of {len(ev)} vehicles on the span "
-                        f"together, {span} ({why})", "detectors", m.entries, m.exits, m.lane)
+
+            def report():
+                for m in ev:
+                    if m.reason:
+                        self._not_assessed(m.reason, m.detail, "detectors", m.entries,
+                                           m.exits, m.lane)
+                    else:
+                        self._not_assessed(
+                            "multiple_presence", f"one of {len(ev)} vehicles on the span "
+                            f"together, {span} ({why})", "detectors", m.entries, m.exits,
+                            m.lane)
+                return []
+
+            self._pending.append((None, report))
             return []
-        return self._assess([(np.array(m.entries), np.array(m.exits), m.lane) for m in ev],
-                            "detectors", since)
+        vehicles = self._vehicles(ev)
+        # the window now: reported later, the event must not depend on what the buffer
+        # still holds then
+        window = self._window(*self._span_of(vehicles, since))
+        fut = self._start(vehicles, since, window)
+        self._pending.append((fut, lambda: self._assess(vehicles, "detectors", since, window)))
+        return []
+
+    @staticmethod
+    def _vehicles(ev) -> list:
+        return [(np.array(m.entries), np.array(m.exits), m.lane) for m in ev]
+
+    def _span_of(self, vehicles, since: float) -> tuple[float, float]:
+        """The record an event is estimated on: from ``pre_s`` before its first entry
+        (but not before ``since``, when the previous event left) to ``post_s`` after its
+        last exit."""
+        t_in = min(float(e[0]) for e, _, _ in vehicles)
+        t_out = max(float(x[-1]) for _, x, _ in vehicles)
+        return max(t_in - self.pre_s, since), t_out + self.post_s
+
+    @staticmethod
+    def _key(vehicles) -> tuple:
+        return tuple((tuple(e.tolist()), tuple(x.tolist()), lane) for e, x, lane in vehicles)
+
+    def _start(self, vehicles, since: float, window=None) -> Future | None:
+        """Start the event's estimate (on ``estimates``, or in line) for the inputs it
+        has now, unless it is started already; its future (None: too few gauges)."""
+        key = self._key(vehicles)
+        if key in self._ahead:
+            return self._ahead[key][2]
+        t, _, y, _, excluded, _, _ = self._inputs(vehicles, since, window)
+        if self.n_gauges - len(excluded) < self.min_gauges:
+            return None
+        y = self._without(y, excluded)
+        args = (self.model, t, y, vehicles, self.noise_sd)
+        if self._executor is None:
+            fut = Future()
+            try:
+                fut.set_result(estimate_event(*args, decimate=_DECIMATE))
+            except Exception as exc:  # (raised again where the event is assessed)
+                fut.set_exception(exc)
+        else:
+            fut = self._executor.submit(estimate_event, *args, decimate=_DECIMATE)
+        while len(self._ahead) >= 4 * self._lookahead + 4:  # (ones a vehicle joined)
+            del self._ahead[next(iter(self._ahead))]
+        self._ahead[key] = (t, y, fut)
+        return fut
 
     def _not_one_vehicle(self, entries, exits) -> str:
         """Why these passages cannot be one vehicle (:data:`MAX_VEHICLE_AXLES`,
@@ -894,27 +990,40 @@ class OnlineAssessor:
         for why in excluded.values():
             self.counters[f"gauge_{why}"] += 1
 
-    def _assess(self, vehicles, how, since: float = -math.inf) -> list[CrossingResult]:
+    def _inputs(self, vehicles, since: float, window=None):
+        """What an event is estimated on, as things stand (nothing changed): its record
+        (``window`` (t, y), or the buffer's), the record with its spikes missing and how
+        many, the gauges set aside and why (the window's own tests, then the gauges carried
+        over as misfits), the misfits carried on, and the first entry."""
+        t_in = min(float(e[0]) for e, _, _ in vehicles)
+        t, y = window if window is not None else self._window(*self._span_of(vehicles,
+                                                                            since))
+        # the window's own tests (on the record as it came: a noise burst is noisy, not
+        # spikes)
+        excluded = self._window_faults(y, t_in - float(t[0]) if t.size else 0.0)
+        bad = spikes(y, _SPIKE_SD * self.noise_sd)
+        ys = np.where(bad, np.nan, y) if bad.any() else y
+        for j in sorted(self._misfit):
+            excluded.setdefault(j, "misfit")
+        misfit = {j for j in self._misfit if excluded[j] == "misfit"}
+        if misfit and self.n_gauges - len(excluded) < self.min_gauges:
+            for j in misfit:  # too few without them: judged afresh by the fit
+                del excluded[j]
+            misfit = set()
+        return t, y, ys, int(bad.sum()), excluded, misfit, t_in
+
+    def _assess(self, vehicles, how, since: float = -math.inf,
+                window=None) -> list[CrossingResult]:
         """Assess one event: ``vehicles`` [(entry_s, exit_s, lane)] on the span together
         (:func:`~assess.estimation.crossing.estimate_event`), on the record from
         ``pre_s`` before the first entry (but not before ``since``, when the previous event
         left the span: the quiet record the zero is taken from) to ``post_s`` after the last
         exit; one result per vehicle, or none (counted, with the reason)."""
-        t_in = min(float(e[0]) for e, _, _ in vehicles)
-        t_out = max(float(x[-1]) for _, x, _ in vehicles)
-        t, y = self._window(max(t_in - self.pre_s, since), t_out + self.post_s)
+        t, y, ys, n_spikes, excluded, self._misfit, t_in = self._inputs(vehicles, since,
+                                                                         window)
         self._zero_steps(t, y, t_in)
-        # the window's own tests (on the record as it came: a noise burst is noisy, not
-        # spikes), then the gauges carried over as misfits (re-checked below)
-        excluded = self._window_faults(y, t_in - float(t[0]) if t.size else 0.0)
-        y = self._despiked(y)
-        for j in sorted(self._misfit):
-            excluded.setdefault(j, "misfit")
-        self._misfit = {j for j in self._misfit if excluded[j] == "misfit"}
-        if self._misfit and self.n_gauges - len(excluded) < self.min_gauges:
-            for j in self._misfit:  # too few without them: judged afresh by the fit
-                del excluded[j]
-            self._misfit = set()
+        self.counters["spike_samples"] += n_spikes
+        y = ys
 
         def fail(reason: str, detail: str) -> list[CrossingResult]:
             for e, x, lane in vehicles:
@@ -1022,9 +1131,19 @@ class OnlineAssessor:
         step = ok & (dev > max(_ZERO_STEP_SD * sd, _ZERO_STEP_MIN * self.noise_sd))
         self.counters["zero_steps"] += int(step.sum())
 
-    def _estimate(self, t, y, excluded, vehicles) -> CrossingEstimate:
-        """The event's estimate with the ``excluded`` gauges' columns missing (all NaN)."""
+    @staticmethod
+    def _without(y, excluded):
         if excluded:
             y = y.copy()
             y[:, sorted(excluded)] = np.nan
+        return y
+
+    def _estimate(self, t, y, excluded, vehicles) -> CrossingEstimate:
+        """The event's estimate with the ``excluded`` gauges' columns missing (all NaN):
+        the one started ahead (:meth:`_start`) if it was of these very inputs."""
+        y = self._without(y, excluded)
+        got = self._ahead.pop(self._key(vehicles), None)
+        if got is not None and np.array_equal(got[0], t) and np.array_equal(
+                got[1], y, equal_nan=True):
+            return got[2].result()
         return estimate_event(self.model, t, y, vehicles, self.noise_sd, decimate=_DECIMATE)

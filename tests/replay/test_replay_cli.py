@@ -222,3 +222,27 @@ def test_empty_csv_cells_are_missing_samples(tmp_path):
     assert y.shape == (60, 2)
     assert np.argwhere(np.isnan(y)).tolist() == [[7, 0], [42, 1]]
     assert y[8, 0] == pytest.approx(8e-6) and y[7, 1] == pytest.approx(14e-6)
+
+
+def test_assess_on_several_processes_gives_the_same_answer(tmp_path):
+    """`spanwise assess --workers 2` estimates the events on a process pool, ahead of their
+    turn, and reports them in order: the files are the same, byte for byte, as with one
+    (mixed traffic in both lanes, so events of several vehicles, and a gauge whose gain
+    is off from 20 s on, set aside as a misfit and carried on: the estimates made ahead
+    without it set aside are of other inputs, so they are made again)."""
+    rec = tmp_path / "m.mcap"
+    r = run("sensors", "simulate", "--traffic", "mixed", "--crossings", "14", "--flow",
+            "1500", "--seed", "5", "--gauges", "9", "--fault", "g05:gain@20=1.3",
+            "--out", str(rec))
+    assert r.returncode == 0, r.stderr
+    files = {}
+    for w in (1, 2):
+        r = run("assess", str(rec), "--workers", str(w), "--out", str(tmp_path / f"o{w}"),
+                "--no-rerun")
+        assert r.returncode == 0, r.stderr
+        files[w] = [(tmp_path / f"o{w}" / n).read_bytes()
+                    for n in ("crossings.csv", "not_assessed.csv")]
+    assert files[1] == files[2]
+    rows = list(csv.DictReader(files[1][0].decode().splitlines()))
+    assert len(rows) >= 10 and any(int(r["event_vehicles"]) > 1 for r in rows)
+    assert any("g05" in r["gauges_excluded"] for r in rows)
