@@ -14,6 +14,7 @@ their measurement rows carry no information (an infinite variance), not interpol
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 
@@ -177,6 +178,16 @@ def pair_exits(entries, exits, transit=(0.0, math.inf)):
     (float, list of float or None)
         T (NaN when no exit fits) and each axle's exit (None where it has none).
     """
+    T, ext = _pair_exits(tuple(np.asarray(entries, float).tolist()),
+                         tuple(np.asarray(exits, float).tolist()),
+                         (float(transit[0]), float(transit[1])))
+    return T, list(ext)
+
+
+@functools.lru_cache(maxsize=512)
+def _pair_exits(entries: tuple, exits: tuple, transit: tuple):
+    """:func:`pair_exits` of hashable inputs, remembered: the live assessor asks again on
+    every message while a vehicle's passages are pending, mostly with the same ones."""
     e = np.asarray(entries, float)
     x = np.asarray(exits, float)
     x = x[(x >= e[0] + transit[0]) & (x <= e[-1] + transit[1])]
@@ -184,7 +195,7 @@ def pair_exits(entries, exits, transit=(0.0, math.inf)):
     T = np.unique((x[None, :] - e[:, None]).ravel())
     T = T[(T >= transit[0]) & (T <= transit[1])]
     if T.size == 0:
-        return math.nan, [None] * e.size
+        return math.nan, (None,) * e.size
     # every candidate T at once: each axle's nearest exit to entry + T
     p = e[None, :] + T[:, None]  # (n_T, n_axles)
     j = np.clip(np.searchsorted(x, p), 1, max(x.size - 1, 1))
@@ -196,8 +207,8 @@ def pair_exits(entries, exits, transit=(0.0, math.inf)):
     most = int(hits.max())
     ok = (hits == most) | ((hits == most - 1) & (hits >= 3))
     k = int(np.flatnonzero(ok)[0])  # (T is sorted)
-    return float(T[k]), [float(x[jj]) if h else None for jj, h in zip(j[k], hit[k],
-                                                                        strict=True)]
+    return float(T[k]), tuple(float(x[jj]) if h else None for jj, h in zip(j[k], hit[k],
+                                                                             strict=True))
 
 
 def entry_runs(entries, max_gap) -> list[slice]:

@@ -380,6 +380,7 @@ class OnlineAssessor:
         self._pending: deque = deque()
         # estimates started ahead: vehicles -> (times, strain as estimated, future)
         self._ahead: dict = {}
+        self._tested = None  # the latest window's gauge tests (:meth:`_inputs`)
         self.estimate_on(estimates, lookahead)
 
     def estimate_on(self, estimates: Executor | None, lookahead: int = 1) -> None:
@@ -999,9 +1000,16 @@ class OnlineAssessor:
         t, y = window if window is not None else self._window(*self._span_of(vehicles,
                                                                             since))
         # the window's own tests (on the record as it came: a noise burst is noisy, not
-        # spikes)
-        excluded = self._window_faults(y, t_in - float(t[0]) if t.size else 0.0)
-        bad = spikes(y, _SPIKE_SD * self.noise_sd)
+        # spikes), remembered for the same record (asked ahead, then when assessed)
+        c = self._tested
+        if c is not None and c[0] == t_in and np.array_equal(c[1], t) and np.array_equal(
+                c[2], y, equal_nan=True):
+            faults, bad = c[3], c[4]
+        else:
+            faults = self._window_faults(y, t_in - float(t[0]) if t.size else 0.0)
+            bad = spikes(y, _SPIKE_SD * self.noise_sd)
+            self._tested = (t_in, t, y, faults, bad)
+        excluded = dict(faults)
         ys = np.where(bad, np.nan, y) if bad.any() else y
         for j in sorted(self._misfit):
             excluded.setdefault(j, "misfit")
