@@ -38,6 +38,7 @@ from collections import deque
 from concurrent.futures import Executor, Future
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
 from assess.errors import ConfigError
@@ -198,6 +199,40 @@ def spikes(y: np.ndarray, limit: float) -> np.ndarray:
             med[gap] = np.nanmedian(w[gap], axis=-1)
     with np.errstate(invalid="ignore"):
         return np.abs(y - med) > limit
+
+
+@numba.njit(cache=True)
+def _implausible(strain, zero, gauge_range, quiet_span, a, strain_range):
+    """:meth:`OnlineAssessor._implausible` of one block, ``zero`` updated in place."""
+    n, G = strain.shape
+    bad = np.zeros((n, G), np.bool_)
+    vals = np.empty(n)
+    for g in range(G):
+        k = 0
+        lo, hi, tot = np.inf, -np.inf, 0.0
+        for i in range(n):
+            v = strain[i, g]
+            if math.isnan(v):
+                continue
+            if not abs(v) <= gauge_range:  # (inf too)
+                bad[i, g] = True
+                continue
+            vals[k] = v
+            k += 1
+            tot += v
+            lo = min(lo, v)
+            hi = max(hi, v)
+        if k > 0:
+            if math.isnan(zero[g]):  # the gauge's first samples: their median
+                zero[g] = np.median(vals[:k])
+            elif hi - lo < quiet_span:  # quiet: the zero follows the block's mean
+                zero[g] += a * (tot / k - zero[g])
+        z = 0.0 if math.isnan(zero[g]) else zero[g]
+        for i in range(n):
+            v = strain[i, g]
+            if not bad[i, g] and abs(v - z) > strain_range:
+                bad[i, g] = True
+    return bad
 
 
 @dataclass(frozen=True, eq=False)
@@ -488,24 +523,9 @@ class OnlineAssessor:
         ``_QUIET_SD`` noise sd: no vehicle moving it), exponentially with a time constant of
         ``_ZERO_TAU_S`` (so one vehicle's plateau moves it by little, and a zero that
         jumped is followed within seconds)."""
-        with np.errstate(invalid="ignore"):
-            bad = ~(np.abs(strain) <= self.gauge_range) & ~np.isnan(strain)
-            ok = np.where(bad, np.nan, strain)
-            fin = np.isfinite(ok)
-            have = fin.any(axis=0)
-            if have.any():
-                col = np.where(fin, ok, 0.0)
-                lo = np.where(fin, ok, np.inf).min(axis=0)
-                hi = np.where(fin, ok, -np.inf).max(axis=0)
-                med = np.where(have, col.sum(axis=0) / np.maximum(fin.sum(axis=0), 1), np.nan)
-                new = have & np.isnan(self.zero)
-                self.zero[new] = np.nanmedian(ok[:, new], axis=0) if new.any() else 0.0
-                quiet = have & ~new & (hi - lo < _QUIET_SD * self.noise_sd)
-                a = min(1.0, strain.shape[0] / self.fs / _ZERO_TAU_S)
-                self.zero[quiet] += a * (med[quiet] - self.zero[quiet])
-            bad |= np.abs(ok - np.where(np.isnan(self.zero), 0.0, self.zero)) \
-                > self.strain_range
-        return bad
+        a = min(1.0, strain.shape[0] / self.fs / _ZERO_TAU_S)
+        return _implausible(np.ascontiguousarray(strain, float), self.zero, self.gauge_range,
+                            _QUIET_SD * self.noise_sd, a, self.strain_range)
 
     def _cut(self, t0_s: float) -> None:
         """The record breaks at ``t0_s`` (a new clock): passages still pending belong to a
