@@ -190,6 +190,7 @@ class AssessmentNode:
         from assess.io.zenoh_session import open_session
 
         self.assessor.crossing_base = _read_next(self.next_path)  # (live runs only)
+        self.assessor.warm_up()  # the first crossing must not wait for the compiler
 
         rr = self._open_view()
         t_start = time.monotonic()

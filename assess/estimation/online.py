@@ -32,6 +32,7 @@ so a missed exit cannot take the next vehicle's. A crossing that cannot be asses
 
 from __future__ import annotations
 
+import contextlib
 import math
 import warnings
 from collections import deque
@@ -417,6 +418,21 @@ class OnlineAssessor:
         self._ahead: dict = {}
         self._tested = None  # the latest window's gauge tests (:meth:`_inputs`)
         self.estimate_on(estimates, lookahead)
+
+    def warm_up(self) -> None:
+        """Compile (or load from numba's cache) every kernel an assessment uses, on a
+        made-up record of this bridge, so that the first crossing is not late by seconds of
+        compiling; nothing of the assessor's state changes."""
+        L, fs = self.model.beam.span, self.fs
+        t = np.arange(int(2.0 * fs)) / fs
+        x = np.clip(20.0 * (t - 0.5), 0.0, L)  # one axle at 20 m/s
+        y = np.outer(x * (L - x) / L, np.ones(self.n_gauges)) * 1e-6
+        _implausible(np.ascontiguousarray(y[:50]), np.full(self.n_gauges, np.nan),
+                     self.gauge_range, 1.0, 0.1, self.strain_range)
+        with contextlib.suppress(ValueError, np.linalg.LinAlgError):
+            estimate_event(self.model, t, y, [(np.array([0.5]), np.array([0.5 + L / 20.0]),
+                                               "forward")], self.noise_sd, decimate=_DECIMATE)
+        characteristic_values([1.0, 1.1, 1.2], resamples=10)
 
     def estimate_on(self, estimates: Executor | None, lookahead: int = 1) -> None:
         """Run the events' estimates on ``estimates`` from now on (None: in line), with up
