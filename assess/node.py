@@ -187,7 +187,7 @@ class AssessmentNode:
 
         from assess.io.meta import ask_meta
         from assess.io.recording import Recorder
-        from assess.io.zenoh_session import open_session
+        from assess.io.zenoh_session import declare_reliable_publisher, open_session
 
         self.assessor.crossing_base = _read_next(self.next_path)  # (live runs only)
 
@@ -208,8 +208,11 @@ class AssessmentNode:
                                                       self._alive, history=True)
             token = s.liveliness().declare_token(key(self.bridge, ALIVE_NODE))
             enc = zenoh.Encoding.APPLICATION_PROTOBUF
-            pub_a = s.declare_publisher(key(self.bridge, ASSESSMENT), encoding=enc,
-                                        congestion_control=zenoh.CongestionControl.BLOCK)
+            # the assessments through Zenoh's advanced publisher: numbered and cached, so
+            # that a subscriber recovers what a lost link took (assess.io.zenoh_session); a
+            # plain publisher on the same key, never put to, tells whether anyone listens
+            pub_a = declare_reliable_publisher(s, key(self.bridge, ASSESSMENT), encoding=enc)
+            self._match_a = s.declare_publisher(key(self.bridge, ASSESSMENT), encoding=enc)
             pub_s = s.declare_publisher(key(self.bridge, STATUS_NODE), encoding=enc)
             def ask():  # recorded, so that the file is self-describing
                 # up to 2 s: a query no queryable matches returns at once, and a busy link
@@ -270,6 +273,7 @@ class AssessmentNode:
                 alive.undeclare()
                 token.undeclare()
                 pub_a.undeclare()
+                self._match_a.undeclare()
                 pub_s.undeclare()
                 if rr is not None:
                     self._close_view(rr)
@@ -413,14 +417,18 @@ class AssessmentNode:
             self.compute_s.append(time.monotonic() - t0)
             payload = assessment_message(self.bridge, r)
             if pub_a is not None:
-                heard = pub_a.matching_status.matching
+                heard = self._match_a.matching_status.matching
                 if not heard:  # counted in the status; said when it starts
                     self.unheard += 1
                     if self._heard:
+                        from assess.io.zenoh_session import RELIABLE_CACHE
+
                         self._event(None, f"no subscriber of {key(self.bridge, ASSESSMENT)} "
                                           f"matched: from crossing {r.crossing} on no "
-                                          f"recorder or tail hears the assessments (counted "
-                                          f"as assessments_unheard)", "WARN")
+                                          f"recorder or tail hears the assessments as they "
+                                          f"come (counted as assessments_unheard; the "
+                                          f"latest {RELIABLE_CACHE} are kept for a "
+                                          f"subscriber to recover)", "WARN")
                 self._heard = heard
                 pub_a.put(payload)
                 now_ns = time.time_ns()

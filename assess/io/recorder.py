@@ -3,8 +3,11 @@
 :func:`record_bridge` subscribes to spanwise/<bridge>/** and writes each message on the
 channel of its key (:class:`~assess.io.recording.Recorder`: chunks closed at least every
 second, so a killed recorder loses under a second; ``spanwise replay recover`` makes the
-rest an indexed file). A message that does not decode as its stream's schema is kept as it
-came on ``<key>/rejected``. Zenoh's callbacks only put each message on a bounded inbox
+rest an indexed file). The assessments come through Zenoh's advanced subscriber, which
+recovers from the node's cache what a lost link took (and, at the start, what the node
+published before: a restarted recorder records again the assessments the node still keeps,
+each with its crossing number). A message that does not decode as its stream's schema is
+kept as it came on ``<key>/rejected``. Zenoh's callbacks only put each message on a bounded inbox
 (:mod:`assess.io.inbox`); one writer thread drains it.
 """
 
@@ -17,6 +20,7 @@ import time
 from assess.wire import WireError, decode, encode
 from assess.wire.streams import (
     ALIVE_RECORD,
+    ASSESSMENT,
     EVERY,
     META,
     RECORDER,
@@ -71,7 +75,7 @@ def record_bridge(cfg, bridge: str, out, seconds: float | None = None,
     from assess.io.inbox import Inbox
     from assess.io.meta import ask_meta
     from assess.io.recording import Recorder
-    from assess.io.zenoh_session import open_session
+    from assess.io.zenoh_session import declare_reliable_subscriber, open_session
 
     every = bridge == "*"
     expr = all_bridges() if every else key(bridge, EVERY)
@@ -100,8 +104,18 @@ def record_bridge(cfg, bridge: str, out, seconds: float | None = None,
 
     with Recorder(out, flush_s=flush_s, metadata={"bridge": bridge, "process": "record"},
                   rotate_s=rotate_s) as rec, open_session(cfg) as s:
-        sub = s.declare_subscriber(expr, lambda smp: inbox.put(
-            "any", (str(smp.key_expr), smp.payload.to_bytes(), time.time_ns())))
+        def put(smp):
+            inbox.put("any", (str(smp.key_expr), smp.payload.to_bytes(), time.time_ns()))
+
+        def put_plain(smp):  # the assessments come through their own subscriber
+            k = parse_key(str(smp.key_expr))
+            if k is None or k.stream != ASSESSMENT:
+                put(smp)
+
+        sub = s.declare_subscriber(expr, put_plain)
+        # the assessments through Zenoh's advanced subscriber: what a lost link took is
+        # recovered from the node's cache once it is back (assess.io.zenoh_session)
+        sub_a = declare_reliable_subscriber(s, key("*" if every else bridge, ASSESSMENT), put)
         pub = s.declare_publisher(status_key, encoding=zenoh.Encoding.APPLICATION_PROTOBUF)
         # what `replay play --wait-for record` waits for
         token = s.liveliness().declare_token(key(RECORDER if every else bridge, ALIVE_RECORD))
@@ -146,6 +160,7 @@ def record_bridge(cfg, bridge: str, out, seconds: float | None = None,
                     next_ask = time.monotonic() + 1.0
         finally:
             sub.undeclare()
+            sub_a.undeclare()
             while True:  # what arrived before the subscriber went
                 try:
                     topic, data, t_ns = inbox.get_nowait()

@@ -4,7 +4,8 @@
 asks the sensors' meta as it starts and again whenever the sensors come up (a run that began
 before this link came up is still described once), and yields one summary per message
 (:mod:`assess.wire.summary`); a message that does not decode is counted and yields a
-``rejected`` summary.
+``rejected`` summary. The assessments come through Zenoh's advanced subscriber: those a
+lost link took are shown once it is back, and, at the start, those the node still keeps.
 """
 
 from __future__ import annotations
@@ -13,9 +14,9 @@ import queue
 import time
 from collections.abc import Iterator
 
-from assess.io.zenoh_session import open_session
+from assess.io.zenoh_session import declare_reliable_subscriber, open_session
 from assess.wire import FrameCounters, WireError
-from assess.wire.streams import ALIVE_ANY, EVERY, META, key, parse_key
+from assess.wire.streams import ALIVE_ANY, ASSESSMENT, EVERY, META, key, parse_key
 from assess.wire.summary import meta_summary, summarize
 
 __all__ = ["watch"]
@@ -43,8 +44,16 @@ def watch(zenoh_config, bridge: str, seconds: float = 0.0, count: int = 0,
     counters = FrameCounters() if counters is None else counters
     q: queue.Queue = queue.Queue(maxsize=10000)
     with open_session(zenoh_config) as s:
-        sub = s.declare_subscriber(key(bridge, EVERY), lambda smp: q.put(
-            (str(smp.key_expr), smp.payload.to_bytes())))
+        def put(smp):
+            q.put((str(smp.key_expr), smp.payload.to_bytes()))
+
+        def put_plain(smp):  # the assessments come through their own subscriber
+            if str(smp.key_expr) != key(bridge, ASSESSMENT):
+                put(smp)
+
+        sub = s.declare_subscriber(key(bridge, EVERY), put_plain)
+        # the assessments through Zenoh's advanced subscriber: none lost with a link
+        sub_a = declare_reliable_subscriber(s, key(bridge, ASSESSMENT), put)
         alive = s.liveliness().declare_subscriber(key(bridge, ALIVE_ANY), lambda smp: q.put(
             ("liveliness", (str(smp.key_expr), smp.kind == SampleKind.PUT))), history=True)
         meta_shown = False  # since the sensors last came up: shown once per run
@@ -94,4 +103,5 @@ def watch(zenoh_config, bridge: str, seconds: float = 0.0, count: int = 0,
                 n += 1
         finally:
             sub.undeclare()
+            sub_a.undeclare()
             alive.undeclare()

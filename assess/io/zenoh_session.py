@@ -13,11 +13,21 @@ below), so the processes start in any order and a restarted one is found again. 
 configuration file (JSON5, Zenoh's format) points a process at routers elsewhere; scouting
 stays off in every configuration this module opens, since endpoints are always explicit
 here.
+
+A stream where one lost message is a wrong answer (the assessments: one per crossing) goes
+through Zenoh's advanced publisher and subscriber instead (:func:`declare_reliable_publisher`,
+:func:`declare_reliable_subscriber`): the publisher numbers its messages, keeps the latest
+:data:`RELIABLE_CACHE` of them and sends a heartbeat with its latest number every
+:data:`HEARTBEAT_S`; a subscriber that sees a number skipped, or a heartbeat ahead of what it
+has, asks the publisher's cache for what it missed, and one that finds the publisher (again:
+a link restored, a late start) asks for its cache. A message published while a link is down,
+or lost with it, thus reaches every subscriber once the link is back, in order and once.
 """
 
 from __future__ import annotations
 
 import json
+import re
 import socket
 from pathlib import Path
 
@@ -25,11 +35,14 @@ import zenoh
 
 from assess.errors import ConfigError
 
-__all__ = ["DEFAULT_PORT", "NODE_PORT", "fill_template", "free_port", "make_config",
-           "open_session", "run_router"]
+__all__ = ["DEFAULT_PORT", "HEARTBEAT_S", "NODE_PORT", "RELIABLE_CACHE",
+           "declare_reliable_publisher", "declare_reliable_subscriber", "fill_template",
+           "free_port", "make_config", "open_session", "run_router"]
 
 DEFAULT_PORT = 7447  # the sensors' (or replay play's) listening port
 NODE_PORT = 7448  # the node's
+RELIABLE_CACHE = 1024  # messages a reliable publisher keeps for its subscribers to recover
+HEARTBEAT_S = 0.5  # how often it says its latest message number, s
 
 
 def free_port() -> int:
@@ -83,8 +96,10 @@ def fill_template(template: str | Path, out: str | Path, **values) -> Path:
     text = Path(template).read_text()
     for k, v in values.items():
         text = text.replace(f"@{k}@", str(v))
-    if "@" in "".join(line.split("//")[0] for line in text.splitlines()):
-        missing = sorted({w.split("@")[1] for w in text.split() if w.count("@") >= 2})
+    # (a placeholder is @NAME@ in capitals; Zenoh's own @-chunks such as @adv are not)
+    code = "\n".join(line.split("//")[0] for line in text.splitlines())
+    missing = sorted(set(re.findall(r"@([A-Z][A-Z0-9_]*)@", code)))
+    if missing:
         raise ConfigError(f"zenoh template {template}: unfilled placeholder(s) {missing}")
     p = Path(out)
     p.write_text(text)
@@ -98,3 +113,35 @@ def run_router(cfg: zenoh.Config, stop) -> None:
     with open_session(cfg):
         while not stop():
             time.sleep(0.1)
+
+
+def declare_reliable_publisher(session: zenoh.Session, key_expr: str, encoding=None,
+                               cache: int = RELIABLE_CACHE):
+    """A publisher whose messages a subscriber of :func:`declare_reliable_subscriber`
+    recovers after a lost link (module docstring): Zenoh's advanced publisher, numbering
+    its messages, caching the latest ``cache``, a heartbeat every :data:`HEARTBEAT_S`,
+    BLOCK congestion control. It has no matching status: ask a plain publisher declared on
+    the same key for that."""
+    from zenoh.ext import CacheConfig, MissDetectionConfig, declare_advanced_publisher
+
+    return declare_advanced_publisher(
+        session, key_expr, encoding=encoding,
+        congestion_control=zenoh.CongestionControl.BLOCK,
+        cache=CacheConfig(max_samples=cache),
+        sample_miss_detection=MissDetectionConfig(heartbeat=HEARTBEAT_S),
+        publisher_detection=True)
+
+
+def declare_reliable_subscriber(session: zenoh.Session, key_expr: str, callback,
+                                history: int | None = None):
+    """A subscriber that recovers what a reliable publisher sent while the link was down
+    (module docstring). On finding a publisher (at the start, and again once a lost link
+    is back) it asks for that publisher's cache: all of it (``history`` None), or its
+    latest ``history`` messages; a message already had is never delivered twice. Messages
+    of a plain publisher on the same key are delivered as they come."""
+    from zenoh.ext import HistoryConfig, RecoveryConfig, declare_advanced_subscriber
+
+    hist = (HistoryConfig(detect_late_publishers=True) if history is None else
+            HistoryConfig(detect_late_publishers=True, max_samples=int(history)))
+    return declare_advanced_subscriber(session, key_expr, callback, history=hist,
+                                       recovery=RecoveryConfig(heartbeat=True))

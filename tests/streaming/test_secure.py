@@ -15,7 +15,14 @@ import numpy as np
 import pytest
 
 from assess.io.recording import read_messages
-from assess.io.zenoh_session import fill_template, free_port, make_config, open_session
+from assess.io.zenoh_session import (
+    declare_reliable_publisher,
+    declare_reliable_subscriber,
+    fill_template,
+    free_port,
+    make_config,
+    open_session,
+)
 from assess.wire import StrainBlock, decode, decode_strain, encode, encode_strain
 from assess.wire.streams import key
 
@@ -105,6 +112,31 @@ def test_sensor_may_not_publish_assessments(deployment, wait_until):
         assert b"node's" in got
         assert b"forged assessment" not in got
         sub.undeclare()
+
+
+def test_the_recorder_recovers_the_node_s_assessments_under_access_control(deployment,
+                                                                          wait_until):
+    """The node's assessments are cached and recovered under the deployment's rules: put
+    while no recorder listens, then asked for by the recorder's advanced subscriber (the
+    same query and liveliness a restored link uses), they all arrive, in order; the
+    sensor may not answer such a query with forged assessments."""
+    got = []
+    with open_session(make_config(config_file=str(deployment["node-b9"]))) as node, \
+            open_session(make_config(config_file=str(deployment["sensor-b9"]))) as sensor:
+        pub = declare_reliable_publisher(node, key("b9", "assessment"))
+        forger = declare_reliable_publisher(sensor, key("b9", "assessment"))
+        for i in range(3):
+            pub.put(f"node's {i}".encode())
+            forger.put(b"forged assessment")
+        with open_session(make_config(config_file=str(deployment["record-b9"]))) as rec:
+            sub = declare_reliable_subscriber(rec, key("b9", "assessment"),
+                                              lambda s: got.append(s.payload.to_bytes()))
+            assert wait_until(lambda: len(got) >= 3, 10), f"recovered {got}"
+            time.sleep(0.5)
+            sub.undeclare()
+        forger.undeclare()
+        pub.undeclare()
+    assert got == [b"node's 0", b"node's 1", b"node's 2"]
 
 
 def test_the_node_and_the_recorder_under_access_control(deployment, tmp_path):
