@@ -97,6 +97,9 @@ class AssessmentNode:
         for a finite stream such as a file; a long-running node keeps a bounded number).
     rotate_s : float or None
         Start a new MCAP file (node.1.mcap, ...) every ``rotate_s`` s of a live run.
+    fsync : str or float
+        When the recording is forced onto the disk (:func:`assess.io.recording.fsync_policy`;
+        the default, ``chunk``: every chunk closed, each second).
     """
 
     def __init__(self, zenoh_config, bridge: str, assessor: OnlineAssessor, gauge_names,
@@ -104,7 +107,8 @@ class AssessmentNode:
                  bind: str = "127.0.0.1", grpc_port: int = 9876, web_port: int = 9090,
                  status_every_s: float = 1.0, on_result=None, on_event=None,
                  name: str = "node", queue_size: int = 4096, queue_block_s: float = 1.0,
-                 keep: int | None = None, rotate_s: float | None = None):
+                 keep: int | None = None, rotate_s: float | None = None,
+                 fsync: str | float = "chunk"):
         self.cfg, self.bridge, self.assessor = zenoh_config, bridge, assessor
         self.out_dir = Path(out_dir)
         self.out_dir.mkdir(parents=True, exist_ok=True)
@@ -125,6 +129,9 @@ class AssessmentNode:
         self.status_every_s = status_every_s
         self.on_result, self.on_event = on_result, on_event
         self.rotate_s = rotate_s
+        from assess.io.recording import fsync_policy
+
+        self.fsync = fsync_policy(fsync)
         self.counters = NodeCounters()
         from assess.io.inbox import Inbox
 
@@ -194,7 +201,7 @@ class AssessmentNode:
         rr = self._open_view()
         t_start = time.monotonic()
         with Recorder(self.mcap_path, metadata={"bridge": self.bridge, "process": "node"},
-                      rotate_s=self.rotate_s) as rec, open_session(self.cfg) as s:
+                      rotate_s=self.rotate_s, fsync=self.fsync) as rec, open_session(self.cfg) as s:
             # the meta the sensors put when they start (a run can be over before a query of
             # a busy link is answered): kept for the file if no query answers first; declared
             # before the streams', so that sensors that wait for a strain subscriber find
@@ -321,7 +328,8 @@ class AssessmentNode:
         rr = self._open_view()
         try:
             with Recorder(self.mcap_path, metadata={"bridge": self.bridge,
-                                                    "process": "assess"}) as rec:
+                                                    "process": "assess"},
+                          fsync=self.fsync) as rec:
                 if meta is not None:
                     rec.write(key(self.bridge, META), SCHEMAS[META], meta, 0)
                 for stream, data, t_ns in items:

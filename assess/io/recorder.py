@@ -39,7 +39,8 @@ __all__ = ["record_bridge"]
 def record_bridge(cfg, bridge: str, out, seconds: float | None = None,
                   stop: threading.Event | None = None, ready: threading.Event | None = None,
                   flush_s: float = 1.0, queue_size: int = 8192, queue_block_s: float = 1.0,
-                  status_every_s: float = 1.0, rotate_s: float | None = None) -> dict:
+                  status_every_s: float = 1.0, rotate_s: float | None = None,
+                  fsync: str | float = "chunk") -> dict:
     """Record every stream of ``bridge`` until ``seconds`` pass or ``stop`` is set.
 
     The recorder declares the liveliness token spanwise/<bridge>/alive/record (of
@@ -60,6 +61,8 @@ def record_bridge(cfg, bridge: str, out, seconds: float | None = None,
         Set ``stop`` to end the recording; ``ready`` is set once subscribed.
     flush_s, rotate_s : float
         Chunks closed at least every ``flush_s`` s; a new file every ``rotate_s`` s.
+    fsync : str or float
+        When the file is forced onto the disk (:func:`assess.io.recording.fsync_policy`).
     queue_size, queue_block_s : int, float
         The inbox (:mod:`assess.io.inbox`).
     status_every_s : float
@@ -103,7 +106,7 @@ def record_bridge(cfg, bridge: str, out, seconds: float | None = None,
         return stream
 
     with Recorder(out, flush_s=flush_s, metadata={"bridge": bridge, "process": "record"},
-                  rotate_s=rotate_s) as rec, open_session(cfg) as s:
+                  rotate_s=rotate_s, fsync=fsync) as rec, open_session(cfg) as s:
         def put(smp):
             inbox.put("any", (str(smp.key_expr), smp.payload.to_bytes(), time.time_ns()))
 

@@ -6,6 +6,16 @@ closes a chunk at least every ``flush_s`` seconds of wall time, so a killed reco
 most that much; :func:`read_messages` also reads a truncated file up to its last complete
 chunk, and a damaged one: :func:`scan` checks every chunk's CRC and skips (and names, by
 byte position) a damaged chunk, reading the rest.
+
+A closed chunk is handed to the operating system, which survives a killed process but not a
+power cut: the ``fsync`` policy says when the file is also forced onto the disk
+(:func:`fsync_policy`): ``never`` (the kernel writes it back when it likes, typically within
+30 s), ``chunk`` (the default: at every flush, when the chunk is closed on the clock, every
+``flush_s``: a power cut loses at most the last ``flush_s`` and the sync under way), a number
+of seconds N (at the first flush N s or more after the last sync: at most N + ``flush_s``
+lost), or ``always`` (every message its own chunk, synced before the next is taken: nothing
+written is lost, at a cost measured in docs/PERFORMANCE.md). Every policy but ``never`` also
+syncs the file at its close and its folder when the file is created.
 """
 
 from __future__ import annotations
@@ -25,13 +35,66 @@ from zstandard import ZstdDecompressor, ZstdError
 from assess.errors import ConfigError, RecordingError
 from assess.wire.codec import PACKAGE, file_descriptor_set
 
-__all__ = ["Recorder", "Scan", "free_name", "read_messages", "recording_is_complete", "recover",
+__all__ = ["FSYNC_DEFAULT", "FSYNC_MAX_S", "FSYNC_POLICIES", "Recorder", "Scan", "free_name",
+           "fsync_allowed", "fsync_policy", "read_messages", "recording_is_complete", "recover",
            "scan"]
 
 # what a failed write means, in words
 _CAUSES = {errno.ENOSPC: "disk full", errno.EDQUOT: "disk quota exceeded",
            errno.EFBIG: "file size limit reached", errno.EIO: "I/O error",
            errno.EROFS: "read-only disk"}
+
+
+FSYNC_POLICIES = ("never", "chunk", "always")  # or a number of seconds between syncs
+FSYNC_DEFAULT = "chunk"
+FSYNC_MAX_S = 3600.0  # the longest interval between syncs, s
+
+
+def fsync_allowed() -> str:
+    """The fsync policies, in words (for error messages and --help)."""
+    return (f"never, chunk, always, or seconds between syncs (a finite number > 0 and "
+            f"<= {FSYNC_MAX_S:g} s)")
+
+
+def fsync_policy(value) -> str | float:
+    """A fsync policy checked: 'never', 'chunk', 'always' or a number of seconds
+    (0 < N <= :data:`FSYNC_MAX_S`; '5', '5s' and 5.0 alike); a ConfigError naming the value
+    and what is allowed otherwise."""
+    import math
+
+    if isinstance(value, str):
+        v = value.strip().lower()
+        if v in FSYNC_POLICIES:
+            return v
+        num = v[:-1].strip() if v.endswith("s") else v
+    elif isinstance(value, bool):
+        num = None
+    else:
+        num = value
+    try:
+        s = float(num)
+    except (TypeError, ValueError, OverflowError):
+        s = math.nan
+    if not (math.isfinite(s) and 0 < s <= FSYNC_MAX_S):
+        raise ConfigError(f"fsync = {value!r}: must be {fsync_allowed()}")
+    return s
+
+
+def _fsync_dir(path: Path) -> None:
+    """Make a new file's name durable (its folder synced); where a folder cannot be opened
+    or synced (some file systems), nothing."""
+    import os
+
+    try:
+        fd = os.open(path.parent, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
 
 
 def free_name(*paths: str | Path) -> list[Path]:
@@ -75,6 +138,12 @@ class _File:
     def flush(self) -> None:  # nothing buffered
         pass
 
+    def sync(self) -> None:
+        """Force what was written onto the disk (fsync)."""
+        import os
+
+        os.fsync(self._raw.fileno())
+
     @property
     def closed(self) -> bool:
         return self._raw.closed
@@ -110,12 +179,17 @@ class Recorder:
     path, paths : Path, list of Path
         The file being written; every file written (with ``rotate_s``, a new one starts at
         the first flush after each ``rotate_s`` s: name, name.1, name.2, ...).
+    syncs : int
+        fsync calls made (the ``fsync`` policy: module docstring).
     """
 
     def __init__(self, path: str | Path, flush_s: float = 1.0, metadata: dict | None = None,
-                 rotate_s: float | None = None):
+                 rotate_s: float | None = None, fsync: str | float = FSYNC_DEFAULT):
         if rotate_s is not None and not rotate_s > 0:
             raise ConfigError(f"rotate = {rotate_s!r} s: must be > 0")
+        self.fsync = fsync_policy(fsync)
+        self.syncs = 0
+        self._last_sync = time.monotonic()
         self.flush_s, self.rotate_s = flush_s, rotate_s
         self._metadata = metadata
         self._fds = file_descriptor_set()
@@ -135,6 +209,8 @@ class Recorder:
         except OSError as exc:
             raise ConfigError(f"recording {self.path}: cannot write ({exc.strerror})") from None
         self.paths.append(self.path)
+        if self.fsync != "never":  # the file's name survives a power cut too
+            _fsync_dir(self.path)
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
         self._last_flush = self._started = time.monotonic()
@@ -153,6 +229,17 @@ class Recorder:
         if self.rotate_s is not None and time.monotonic() - self._started >= self.rotate_s:
             self.close()
             self._start(free_name(self.paths[0])[0])
+
+    def _sync_if_due(self, closing: bool = False) -> None:
+        """fsync after a chunk closed, as the policy says (raises OSError)."""
+        if self.fsync == "never":
+            return
+        now = time.monotonic()
+        if (closing or self.fsync in ("chunk", "always")
+                or now - self._last_sync >= self.fsync):
+            self._fh.sync()
+            self.syncs += 1
+            self._last_sync = now
 
     # -- failure ---------------------------------------------------------------------------
     def _fail(self, exc: OSError):
@@ -224,7 +311,7 @@ class Recorder:
             self.messages = given
             self._fail(exc)
         self._chunked(chunks)
-        if time.monotonic() - self._last_flush >= self.flush_s:
+        if self.fsync == "always" or time.monotonic() - self._last_flush >= self.flush_s:
             self.flush()
 
     def write(self, topic: str, message: str, data: bytes, log_time_ns: int,
@@ -248,6 +335,7 @@ class Recorder:
         chunks = self._fh.chunks
         try:
             self._w.flush()
+            self._sync_if_due()
         except OSError as exc:
             self._chunked(chunks)
             self._fail(exc)
@@ -264,6 +352,7 @@ class Recorder:
             self._w.flush()  # the last chunk, counted on disk before the index goes
             self.messages_on_disk = self.messages
             self._w.finish()
+            self._sync_if_due(closing=True)
             self._fh.close()
         except OSError as exc:
             self._chunked(chunks)

@@ -5,6 +5,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
@@ -92,3 +93,76 @@ def test_a_rotating_recorder_writes_complete_files_and_loses_nothing(tmp_path):
         assert recording_is_complete(p)
         got += [t for _, _, t, _ in read_messages(p)]
     assert got == list(range(100))
+
+
+def _syncs(monkeypatch):
+    """Count the recorder's fsync calls (of its file and its folder) by file descriptor."""
+    import os
+
+    calls = []
+    real = os.fsync
+
+    def counted(fd):
+        calls.append(fd)
+        return real(fd)
+
+    monkeypatch.setattr(os, "fsync", counted)
+    return calls
+
+
+@pytest.mark.parametrize("policy", ["never", "chunk", "always", 3600.0])
+def test_each_fsync_policy_syncs_when_it_says_and_the_file_reads_back(tmp_path, monkeypatch,
+                                                                      policy):
+    """flush_s = 0: every message ends a flush. never: no sync; chunk: one per flush, plus
+    the close and the new file's folder; always: one per message (each its own chunk);
+    3600 s: only the close (and the folder). Each file complete, every message in it."""
+    from assess.io.recording import Recorder, read_messages, recording_is_complete
+    from assess.wire import encode
+
+    calls = _syncs(monkeypatch)
+    n = 20
+    with Recorder(tmp_path / "f.mcap", flush_s=0.0, fsync=policy) as rec:
+        for i in range(n):
+            rec.write("spanwise/f/axles", "AxleEvent",
+                      encode("AxleEvent", bridge="f", seq=i + 1, t_ns=i, detector="entry"), i)
+    want = {"never": 0, "chunk": n + 1, "always": n + 1, 3600.0: 1}[policy]
+    assert rec.syncs == want
+    assert len(calls) == want + (policy != "never")  # the folder, when the file was created
+    assert recording_is_complete(tmp_path / "f.mcap")
+    assert [t for _, _, t, _ in read_messages(tmp_path / "f.mcap")] == list(range(n))
+
+
+def test_always_writes_every_message_in_its_own_chunk_before_the_next(tmp_path):
+    """fsync always: a message given to write() is in a closed chunk when write() returns
+    (readable by a reader of the unfinished file: what a power cut leaves)."""
+    from assess.io.recording import Recorder, read_messages
+    from assess.wire import encode
+
+    with Recorder(tmp_path / "a.mcap", fsync="always") as rec:
+        for i in range(5):
+            rec.write("spanwise/f/axles", "AxleEvent",
+                      encode("AxleEvent", bridge="f", seq=i + 1, t_ns=i, detector="entry"), i)
+            assert rec.messages_on_disk == i + 1
+            assert [t for _, _, t, _ in read_messages(tmp_path / "a.mcap")] == list(range(i + 1))
+
+
+@pytest.mark.parametrize("bad", ["sometimes", "", "0", "-5", "nan", "inf", "3601", "5ss", True,
+                                 None, 0.0])
+def test_a_bad_fsync_policy_is_one_error_naming_the_value(bad, tmp_path):
+    from assess.errors import ConfigError
+    from assess.io.recording import Recorder, fsync_policy
+
+    with pytest.raises(ConfigError, match=r"fsync = .*: must be never, chunk, always, or "
+                                          r"seconds between syncs .*<= 3600 s"):
+        fsync_policy(bad)
+    with pytest.raises(ConfigError):
+        Recorder(tmp_path / "x.mcap", fsync=bad)
+    assert not (tmp_path / "x.mcap").exists()
+
+
+def test_fsync_policies_in_their_spellings():
+    from assess.io.recording import fsync_policy
+
+    assert fsync_policy("CHUNK") == "chunk" and fsync_policy(" never ") == "never"
+    assert fsync_policy("5") == 5.0 == fsync_policy("5s") == fsync_policy(5)
+    assert fsync_policy("3600") == 3600.0
