@@ -96,7 +96,8 @@ class AssessmentNode:
         How many of the latest results, truths and latencies to keep in memory (None: all,
         for a finite stream such as a file; a long-running node keeps a bounded number).
     rotate_s : float or None
-        Start a new MCAP file (node.1.mcap, ...) every ``rotate_s`` s of a live run.
+        Start a new MCAP file (node.1.mcap, ...) every ``rotate_s`` s of a live run; the
+        .rrd view follows it (node.1.rrd, ...).
     fsync : str or float
         When the recording is forced onto the disk (:func:`assess.io.recording.fsync_policy`;
         the default, ``chunk``: every chunk closed, each second).
@@ -118,6 +119,10 @@ class AssessmentNode:
         self.mcap_path, rrd = free_name(self.out_dir / f"{name}.mcap",
                                         self.out_dir / f"{name}.rrd")
         self.rrd_path = rrd if rerun else None
+        # every file of a live run, in order (with rotate_s: node.mcap, node.1.mcap, ... and
+        # node.rrd, node.1.rrd, ...)
+        self.mcap_paths = [self.mcap_path]
+        self.rrd_paths = [self.rrd_path] if rerun else []
         # crossing numbers go on across restarts of the node in this folder: the next one is
         # kept beside the recordings (written before each assessment is published, so that a
         # killed node may skip a number, never repeat one), not found by reading back files
@@ -201,7 +206,9 @@ class AssessmentNode:
         rr = self._open_view()
         t_start = time.monotonic()
         with Recorder(self.mcap_path, metadata={"bridge": self.bridge, "process": "node"},
-                      rotate_s=self.rotate_s, fsync=self.fsync) as rec, open_session(self.cfg) as s:
+                      rotate_s=self.rotate_s, fsync=self.fsync,
+                      siblings=(".rrd",) if self.rrd_path is not None else (),
+                      on_rotate=self._rotate_view) as rec, open_session(self.cfg) as s:
             # the meta the sensors put when they start (a run can be over before a query of
             # a busy link is answered): kept for the file if no query answers first; declared
             # before the streams', so that sensors that wait for a strain subscriber find
@@ -285,6 +292,13 @@ class AssessmentNode:
                 if rr is not None:
                     self._close_view(rr)
         return self.summary(time.monotonic() - t_start)
+
+    def _rotate_view(self, mcap_path, siblings) -> None:
+        """The MCAP file rotated: the view goes on in the .rrd file of the same name."""
+        self.mcap_paths.append(Path(mcap_path))
+        if self.rr is not None and siblings:
+            self.rrd_paths.append(Path(siblings[0]))
+            self.rr.rotate(siblings[0])
 
     def _close_view(self, rr) -> None:
         """Close the Rerun log; a served web viewer is stopped with the node (its ports

@@ -181,15 +181,24 @@ class Recorder:
         the first flush after each ``rotate_s`` s: name, name.1, name.2, ...).
     syncs : int
         fsync calls made (the ``fsync`` policy: module docstring).
+    siblings : tuple of str
+        Suffixes of files that rotate with this one (the node's ``.rrd``): a rotation takes
+        the first number free for the MCAP file and every sibling alike (node.1.mcap and
+        node.1.rrd), so that no sibling of an earlier run is overwritten.
+    on_rotate : callable or None
+        Called with the new file's path and its siblings' (a list, in the order of
+        ``siblings``) each time a rotation starts one (the node's view follows it).
     """
 
     def __init__(self, path: str | Path, flush_s: float = 1.0, metadata: dict | None = None,
-                 rotate_s: float | None = None, fsync: str | float = FSYNC_DEFAULT):
+                 rotate_s: float | None = None, fsync: str | float = FSYNC_DEFAULT,
+                 siblings: tuple[str, ...] = (), on_rotate=None):
         if rotate_s is not None and not rotate_s > 0:
             raise ConfigError(f"rotate = {rotate_s!r} s: must be > 0")
         self.fsync = fsync_policy(fsync)
         self.syncs = 0
         self._last_sync = time.monotonic()
+        self.siblings, self.on_rotate = tuple(siblings), on_rotate
         self.flush_s, self.rotate_s = flush_s, rotate_s
         self._metadata = metadata
         self._fds = file_descriptor_set()
@@ -228,7 +237,11 @@ class Recorder:
         been written for ``rotate_s``: files of bounded size, each complete."""
         if self.rotate_s is not None and time.monotonic() - self._started >= self.rotate_s:
             self.close()
-            self._start(free_name(self.paths[0])[0])
+            first = self.paths[0]
+            names = free_name(first, *(first.with_suffix(s) for s in self.siblings))
+            self._start(names[0])
+            if self.on_rotate is not None:
+                self.on_rotate(names[0], names[1:])
 
     def _sync_if_due(self, closing: bool = False) -> None:
         """fsync after a chunk closed, as the policy says (raises OSError)."""

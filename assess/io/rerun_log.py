@@ -19,6 +19,9 @@ Entities (timeline ``time``: the data's own clock, integer ns; ``crossing``: a s
     quality/residual_health    the used gauges' RMS residual over their expected noise
     events             text log (restarts, bad frames, silent gauges)
 
+With the node's MCAP file, the .rrd file rotates (:meth:`RerunLog.rotate`: node.rrd,
+node.1.rrd, ... beside node.mcap, node.1.mcap, ...); every crossing is in one of them.
+
 Logging uses ``send_columns`` for sample data (per-sample ``log`` calls cost about 0.1 ms
 each, too slow for 16 gauges at 1 kHz). Analytics are switched off before the first use.
 """
@@ -95,16 +98,41 @@ class RerunLog:
             sinks.append(rr.GrpcSink(self.url))
         if sinks:
             self.rec.set_sinks(*sinks)
+        self.path = Path(path) if path is not None else None
+        self.paths = [self.path] if path is not None else []
         self.names = list(gauge_names)
         self.span = float(span)
         self.gauge_x = np.asarray(gauge_x, float)
-        r = self.rec
+        self._static()
+
+    def _static(self) -> None:
+        """What every file holds from its start: the series' names, the gauges, the
+        supports."""
+        rr, r = self.rr, self.rec
         r.log("gauges/raw", rr.SeriesLines(names=self.names), static=True)
         r.log("gauges/filtered", rr.SeriesLines(names=self.names), static=True)
-        r.log("span/gauges", rr.Points2D(np.column_stack([gauge_x, np.zeros(len(gauge_x))]),
+        r.log("span/gauges", rr.Points2D(np.column_stack([self.gauge_x,
+                                                          np.zeros(len(self.gauge_x))]),
                                          labels=self.names, radii=0.15), static=True)
-        r.log("span/supports", rr.Points2D([[0.0, 0.0], [span, 0.0]], radii=0.3,
+        r.log("span/supports", rr.Points2D([[0.0, 0.0], [self.span, 0.0]], radii=0.3,
                                            labels=["x = 0", "x = L"]), static=True)
+
+    def rotate(self, path) -> None:
+        """Finish this .rrd file and go on in ``path`` (the node's MCAP file rotated): what
+        was logged so far stays in the old file, what comes next goes to the new one, which
+        starts with the static entities again; a viewer, if any, goes on receiving. The
+        files share one recording id, so a viewer opening several shows one run."""
+        if self.path is None:
+            return
+        rr = self.rr
+        self.rec.flush()
+        sinks = [rr.FileSink(str(path))]
+        if self.url is not None:
+            sinks.append(rr.GrpcSink(self.url))
+        self.rec.set_sinks(*sinks)
+        self.path = Path(path)
+        self.paths.append(self.path)
+        self._static()
 
     def strain(self, t_ns: np.ndarray, strain: np.ndarray) -> None:
         """A block of raw samples (n, n_gauges), plain strain."""

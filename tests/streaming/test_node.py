@@ -6,6 +6,7 @@ import queue
 import subprocess
 import sys
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -248,3 +249,43 @@ def test_mixed_traffic_live_equals_offline_every_vehicle_reported(tmp_path):
     assert len(truths) == 14
     assert len(recorded) + a.counters["failed_crossings"] >= len(truths)
     assert len(node.not_assessed) == a.counters["failed_crossings"]
+
+
+def test_the_view_rotates_with_the_recording_every_crossing_in_one_rrd(tmp_path, live_node,
+                                                                        make_bridge,
+                                                                        wait_until):
+    """With rotate_s the node's .rrd rotates with its MCAP file: node.rrd, node.1.rrd, ...
+    beside node.mcap, node.1.mcap, ...; read back with the Rerun SDK, every crossing is in
+    exactly one .rrd file (and its assessment in exactly one MCAP file), and every .rrd
+    starts with the static view (the gauges)."""
+    b, g, sim = make_bridge("rv", 5, seed=4, min_gap_s=3.0)
+    items = list(stream_items(sim))
+    ends = [it.t_ns for it in items if it.stream == "truth"]
+    with live_node(tmp_path, "rv", b, g, rerun=True, rotate_s=1.0) as (node, pubs):
+        done = 0
+        for k, t_end in enumerate(ends):  # a crossing at a time, > 1 s apart: files rotate
+            for it in items:
+                if done <= it.t_ns <= t_end + 500_000_000 or (
+                        k == len(ends) - 1 and it.t_ns >= done):
+                    pubs[it.stream].put(it.data)
+            done = t_end + 500_000_001
+            assert wait_until(lambda k=k: node.crossings > k, 60)
+            time.sleep(1.2)
+    n = len(ends)
+    assert node.crossings == n
+    rrds, mcaps = node.rrd_paths, node.mcap_paths
+    assert len(rrds) >= 3, rrds
+    assert rrds[:2] == [tmp_path / "node.rrd", tmp_path / "node.1.rrd"]
+    assert [p.with_suffix(".mcap") for p in rrds] == mcaps, "matching names"
+    assert sorted(tmp_path.glob("node*.rrd")) == sorted(rrds)
+    in_rrd, in_mcap = [], []
+    for rrd, mcap in zip(rrds, mcaps, strict=True):
+        seqs, fdaf = rrd_column(rrd, "/crossing/fdaf", "Scalars:scalars", "crossing")
+        assert len(seqs) == len(fdaf)
+        in_rrd += seqs
+        assert rrd_column(rrd, "/span/gauges", "Points2D:positions")[1], \
+            f"{rrd.name} starts without the static view"
+        in_mcap += [decode("Assessment", d).crossing for t, _, _, d in read_messages(mcap)
+                    if t == key("rv", "assessment")]
+    assert sorted(in_rrd) == list(range(n)), f"{in_rrd} over {[p.name for p in rrds]}"
+    assert sorted(in_mcap) == list(range(n))
