@@ -118,7 +118,8 @@ def record_bridge(cfg, bridge: str, out, seconds: float | None = None,
         sub = s.declare_subscriber(expr, put_plain)
         # the assessments through Zenoh's advanced subscriber: what a lost link took is
         # recovered from the node's cache once it is back (assess.io.zenoh_session)
-        sub_a = declare_reliable_subscriber(s, key("*" if every else bridge, ASSESSMENT), put)
+        sub_a = declare_reliable_subscriber(
+            s, all_bridges(ASSESSMENT) if every else key(bridge, ASSESSMENT), put)
         pub = s.declare_publisher(status_key, encoding=zenoh.Encoding.APPLICATION_PROTOBUF)
         # what `replay play --wait-for record` waits for
         token = s.liveliness().declare_token(key(RECORDER if every else bridge, ALIVE_RECORD))

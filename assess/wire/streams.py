@@ -78,9 +78,10 @@ def key(bridge: str, stream: str) -> str:
     return f"{ROOT}/{bridge}/{stream}"
 
 
-def all_bridges() -> str:
-    """The key expression of every stream of every bridge (spanwise/**)."""
-    return f"{ROOT}/{EVERY}"
+def all_bridges(stream: str = EVERY) -> str:
+    """The key expression of one stream of every bridge (spanwise/*/<stream>), or of every
+    stream of every bridge (spanwise/**, the default)."""
+    return f"{ROOT}/{EVERY}" if stream == EVERY else f"{ROOT}/*/{stream}"
 
 
 @dataclass(frozen=True)

@@ -15,6 +15,7 @@ import pytest
 from assess.io.recording import read_messages, recording_is_complete
 from assess.io.zenoh_session import free_port, make_config, open_session
 from assess.wire import decode, encode
+from assess.wire.streams import key
 from replay.readers import read_mcap
 
 EXE = str(Path(sys.executable).parent / "spanwise")
@@ -138,7 +139,10 @@ def test_a_restarted_node_writes_node_1_beside_the_first_file(synthetic, tmp_pat
 def test_record_name_star_records_every_bridge(tmp_path, make_bridge, as_sensors, wait_until):
     """docs/REPLAY.md: `--name '*'` records every bridge; its own status goes to
     spanwise/recorder/status/record (docs/SENSORS.md). Two bridges' sensors on one session:
-    every frame of both in the file."""
+    every frame of both in the file, and an assessment a node published before the recorder
+    started (recovered from its cache by the recorder's advanced subscriber of
+    spanwise/*/assessment), once."""
+    from assess.io.zenoh_session import declare_reliable_publisher
     from sensors.service import meta_message, stream_items
 
     port = free_port()
@@ -157,6 +161,8 @@ def test_record_name_star_records_every_bridge(tmp_path, make_bridge, as_sensors
             b, g, sim = make_bridge(name, 1, seed=seed)
             items = [it for it in stream_items(sim) if it.stream == "strain"][:40]
             sides[name] = (as_sensors(s, name, meta_message(name, b, g, "test")), items)
+        pub_a = declare_reliable_publisher(s, key("w1", "assessment"))
+        pub_a.put(encode("Assessment", bridge="w1", crossing=7))  # before anyone listens
         rec = subprocess.Popen([EXE, "record", "--name", "*", "--connect",
                                 f"tcp/127.0.0.1:{port}", "--out", str(out)],
                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
@@ -171,9 +177,10 @@ def test_record_name_star_records_every_bridge(tmp_path, make_bridge, as_sensors
                 sent[name] = len(items)
             # every frame and status written (by the recorder's status, once a second;
             # 30 s for a loaded machine), before the stop
-            assert wait_until(lambda: written[0] >= sum(sent.values()) + 2, 30), written
+            assert wait_until(lambda: written[0] >= sum(sent.values()) + 3, 30), written
         finally:
             st_sub.undeclare()
+            pub_a.undeclare()
             rec.send_signal(signal.SIGTERM)
             _, err = rec.communicate(timeout=30)
             for (qbl, pubs), _ in sides.values():
@@ -187,6 +194,8 @@ def test_record_name_star_records_every_bridge(tmp_path, make_bridge, as_sensors
         assert topics.count(f"spanwise/{name}/strain") == n
         assert f"spanwise/{name}/status" in topics
     assert "spanwise/recorder/status/record" in topics
+    assert [decode("Assessment", d).crossing for t, _, _, d in msgs
+            if t == "spanwise/w1/assessment"] == [7]
 
 
 def test_the_node_keeps_only_its_latest_results(make_bridge, tmp_path):
