@@ -8,6 +8,7 @@ from pathlib import Path
 import click
 
 from assess.cli.options import (
+    FSYNC,
     NODE_ENDPOINT,
     PLUS_MINUS_NOTE,
     ROTATE,
@@ -189,7 +190,8 @@ def assess_cmd(file, mapping, span, mass_per_length, youngs_modulus, inertia, da
                         "Zenoh endpoints to connect to: the sensors' and the node's."))
 @click.option("--seconds", type=positive("s"), default=None, help="Stop after this many s.")
 @ROTATE
-def record_cmd(bridge_name, out_file, zenoh_cfg, seconds, rotate_hours):
+@FSYNC
+def record_cmd(bridge_name, out_file, zenoh_cfg, seconds, rotate_hours, fsync):
     """Record every stream of a bridge from Zenoh to MCAP (flushed every second)."""
     from assess.errors import RecordingError
     from assess.io.recorder import record_bridge
@@ -200,7 +202,7 @@ def record_cmd(bridge_name, out_file, zenoh_cfg, seconds, rotate_hours):
     out_file = free_name(out_file)[0]
     click.echo(f"recording to {out_file}")
     try:
-        c = record_bridge(cfg, bridge_name, out_file, seconds, rotate_s=rotate_s)
+        c = record_bridge(cfg, bridge_name, out_file, seconds, rotate_s=rotate_s, fsync=fsync)
     except KeyboardInterrupt:
         c = {}
     except RecordingError as exc:  # disk full, file too large, I/O error: one line, exit 2

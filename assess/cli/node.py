@@ -14,6 +14,7 @@ from pathlib import Path
 import click
 
 from assess.cli.options import (
+    FSYNC,
     NODE_ENDPOINT,
     PLUS_MINUS_NOTE,
     ROTATE,
@@ -86,6 +87,7 @@ def router(zenoh_config, seconds):
 @click.option("--meta-timeout", type=positive("s", high=3600.0), default=10.0, show_default=True,
               help="Wait this long for the sensors' meta, s.")
 @ROTATE
+@FSYNC
 @click.option("--no-rerun", is_flag=True, help="No Rerun recording.")
 @click.option("--spawn", is_flag=True, help="Also show the run in a local Rerun viewer.")
 @click.option("--serve", is_flag=True, help="Also serve a Rerun web viewer.")
@@ -97,7 +99,7 @@ def router(zenoh_config, seconds):
               help="Port of the viewer's gRPC server (--spawn, --serve).")
 def node(span, mass_per_length, youngs_modulus, inertia, damping, bridge_file, bridge_name,
          zenoh_cfg, gauges, depth, rate, noise, no_detectors, out_dir, seconds,
-         n_crossings, keep_running, meta_timeout, rotate_hours, no_rerun, spawn, serve, bind,
+         n_crossings, keep_running, meta_timeout, rotate_hours, fsync, no_rerun, spawn, serve, bind,
          web_port, grpc_port):
     """Assess every crossing of one bridge live: full-length moment, COP, FDAF, coefficient.
 
@@ -128,7 +130,7 @@ def node(span, mass_per_length, youngs_modulus, inertia, damping, bridge_file, b
                        web_port=web_port, on_result=lambda r: click.echo(result_line(r)),
                        on_event=lambda text: click.echo(f"event: {text}"),
                        keep=100,  # months on end: the latest 100 (~10 MB) in memory
-                       rotate_s=rotate_seconds(rotate_hours))
+                       rotate_s=rotate_seconds(rotate_hours), fsync=fsync)
     click.echo(f"node: bridge {bridge_name!r}, {len(xs)} gauges, {beam.span:g} m span, "
                f"recording to {out}/" + (f"; web viewer http://{bind}:{web_port}"
                                          if serve else ""))

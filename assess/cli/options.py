@@ -47,6 +47,7 @@ __all__ = [
     "DEFAULT_CONVENTION",
     "ROAD_CHOICES",
     "PLUS_MINUS_NOTE",
+    "FSYNC",
     "ROTATE",
     "beam_from_options",
     "bridge_options",
@@ -90,6 +91,30 @@ def convention_option(help: str = "Road-profile convention of the random roads: 
 ROTATE = click.option("--rotate-hours", type=positive("h"), default=None,
                       help="Start a new MCAP file every this many hours (name.1.mcap, "
                            "name.2.mcap, ...; each one complete) [default: one file].")
+
+
+class FsyncPolicy(click.ParamType):
+    """``--fsync``: never, chunk, always, or seconds between syncs
+    (:func:`assess.io.recording.fsync_policy`)."""
+
+    name = "POLICY"
+
+    def convert(self, value, param, ctx):
+        from assess.io.recording import fsync_allowed, fsync_policy
+
+        try:
+            return fsync_policy(value)
+        except ConfigError:
+            self.fail(f"{value!r}: must be {fsync_allowed()}", param, ctx)
+
+
+FSYNC = click.option(
+    "--fsync", type=FsyncPolicy(), default="chunk", show_default=True,
+    help="When the recording is forced onto the disk (a power cut loses only what is not): "
+         "never (the kernel writes it back, typically within 30 s), chunk (at every flush, "
+         "each second: a power cut loses at most the last second), always (every message, "
+         "each its own chunk; costly: docs/PERFORMANCE.md), or N (seconds: at the first "
+         "flush N s after the last sync; 0 < N <= 3600).")
 
 
 def _stack(f, opts):

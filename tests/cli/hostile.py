@@ -201,6 +201,9 @@ def values_for(param: click.Parameter, guarded: bool) -> list[str]:
     if isinstance(t, ProcessNames):
         return ["sensors", "node,,garbage", "NODE", "node;record"] + \
             ([] if guarded else ["", "node", "record,node"])
+    if tn == "FsyncPolicy":
+        return ["0", "-1", "nan", "inf", "3601", "1e308", "garbage", "", "5ss", "Chunks"] + \
+            ([] if guarded else ["never", "chunk", "always", "0.5", "5s", "3600"])
     if isinstance(t, click.Choice):
         return CHOICE_REJECT
     if isinstance(t, click.Path):

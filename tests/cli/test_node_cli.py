@@ -43,3 +43,30 @@ def test_node_bad_input_is_one_line_and_exit_2(tmp_path):
     assert p.returncode == 2 and "'--gauges': '8,x'" in p.stderr
     p = run("demo", "--crossings", "0")
     assert p.returncode == 2 and "'--crossings': 0" in p.stderr
+
+
+def test_a_bad_fsync_policy_is_one_line_naming_it_and_exit_2(tmp_path):
+    """``--fsync`` of `spanwise node` and `spanwise record`: a value outside the policies is
+    refused as it is parsed (before any session or file): one line naming the option, the
+    value, the unit of an interval and what is allowed; exit 2."""
+    port = free_port()
+    for args in (("node", "--connect", f"tcp/127.0.0.1:{port}", "--out", str(tmp_path / "n")),
+                 ("record", "--connect", f"tcp/127.0.0.1:{port}", "--out",
+                  str(tmp_path / "r.mcap"))):
+        for bad in ("0", "sometimes", "nan", "7200s"):
+            p = run(*args, "--fsync", bad, "--seconds", "1", timeout=60)
+            assert p.returncode == 2, (args[0], bad, p.stderr)
+            err = p.stderr.strip()
+            assert err.count("\n") == 0, err
+            assert "--fsync" in err and repr(bad) in err, err
+            assert "never, chunk, always" in err and "<= 3600 s" in err, err
+            assert "Traceback" not in p.stderr
+        assert not (tmp_path / "n").exists() and not (tmp_path / "r.mcap").exists()
+
+
+def test_fsync_is_in_the_help_of_the_node_and_the_recorder():
+    for cmd in ("node", "record"):
+        p = run(cmd, "--help", timeout=60)
+        assert p.returncode == 0
+        text = " ".join(p.stdout.split())
+        assert "--fsync POLICY" in text and "[default: chunk]" in text, text
