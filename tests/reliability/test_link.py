@@ -22,7 +22,12 @@ import zenoh
 
 from assess.estimation.ingest import NodeCounters, assessor_for, handle
 from assess.io.recording import read_messages
-from assess.io.zenoh_session import free_port, make_config, open_session
+from assess.io.zenoh_session import (
+    declare_reliable_subscriber,
+    free_port,
+    make_config,
+    open_session,
+)
 from assess.node import AssessmentNode
 from assess.wire import decode, decode_strain, encode
 from assess.wire.streams import key
@@ -263,7 +268,8 @@ def test_the_link_lost_and_restored_the_node_reconnects_by_itself(tmp_path, node
                     heard.append(smp.payload.to_bytes())
                     events.append((time.monotonic(), "sensors heard an assessment"))
 
-                sub_a = s.declare_subscriber(key(BRIDGE, "assessment"), on_assessment)
+                sub_a = declare_reliable_subscriber(s, key(BRIDGE, "assessment"),
+                                                    on_assessment)
                 node_alive = s.liveliness().declare_subscriber(
                     key(BRIDGE, "alive/node"),
                     lambda smp: events.append((time.monotonic(),
@@ -291,8 +297,9 @@ def test_the_link_lost_and_restored_the_node_reconnects_by_itself(tmp_path, node
                         pubs[it.stream].put(it.data)
                     assert _wait(lambda: len(node.results) >= 1, 30), \
                         "the first crossing was not assessed"
-                    # an assessment still on its way when the link goes is lost (Zenoh does
-                    # not send it again on the new link): cut once it has arrived
+                    # (an assessment still on its way when the link goes is recovered once
+                    # it is back: tests/reliability/test_assessments_kept.py; here the cut
+                    # comes once it has arrived, so that its times are the link's alone)
                     assert _wait(lambda: len(heard) >= 1, 10), "the first assessment not heard"
 
                     # -- the link goes ----------------------------------------------------

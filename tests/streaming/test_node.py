@@ -17,7 +17,12 @@ from rerun.chunk import RrdReader
 from assess.estimation.ingest import NodeCounters, assessor_for, handle
 from assess.io.meta import query_meta
 from assess.io.recording import read_messages
-from assess.io.zenoh_session import free_port, make_config, open_session
+from assess.io.zenoh_session import (
+    declare_reliable_subscriber,
+    free_port,
+    make_config,
+    open_session,
+)
 from assess.model import beam_preset
 from assess.node import AssessmentNode
 from assess.wire import decode, encode, encode_strain
@@ -79,8 +84,8 @@ def test_node_live_equals_offline_and_the_view_reads_back(tmp_path, wait_until):
         # peers do not route for each other: the node connects to the sensor and to us
         mine = free_port()
         with open_session(make_config(listen=[f"tcp/127.0.0.1:{mine}"])) as s:
-            sub = s.declare_subscriber(key("n1", "assessment"),
-                                       lambda smp: got.put(smp.payload.to_bytes()))
+            sub = declare_reliable_subscriber(s, key("n1", "assessment"),
+                                              lambda smp: got.put(smp.payload.to_bytes()))
             node = AssessmentNode(make_config(connect=[f"tcp/127.0.0.1:{port}",
                                                        f"tcp/127.0.0.1:{mine}"]), "n1", a,
                                   list(meta.gauge_names), tmp_path)
