@@ -96,7 +96,11 @@ class AssessmentNode:
         How many of the latest results, truths and latencies to keep in memory (None: all,
         for a finite stream such as a file; a long-running node keeps a bounded number).
     rotate_s : float or None
-        Start a new MCAP file (node.1.mcap, ...) every ``rotate_s`` s of a live run.
+        Start a new MCAP file (node.1.mcap, ...) every ``rotate_s`` s of a live run; the
+        .rrd view follows it (node.1.rrd, ...).
+    fsync : str or float
+        When the recording is forced onto the disk (:func:`assess.io.recording.fsync_policy`;
+        the default, ``chunk``: every chunk closed, each second).
     """
 
     def __init__(self, zenoh_config, bridge: str, assessor: OnlineAssessor, gauge_names,
@@ -104,7 +108,8 @@ class AssessmentNode:
                  bind: str = "127.0.0.1", grpc_port: int = 9876, web_port: int = 9090,
                  status_every_s: float = 1.0, on_result=None, on_event=None,
                  name: str = "node", queue_size: int = 4096, queue_block_s: float = 1.0,
-                 keep: int | None = None, rotate_s: float | None = None):
+                 keep: int | None = None, rotate_s: float | None = None,
+                 fsync: str | float = "chunk"):
         self.cfg, self.bridge, self.assessor = zenoh_config, bridge, assessor
         self.out_dir = Path(out_dir)
         self.out_dir.mkdir(parents=True, exist_ok=True)
@@ -114,6 +119,10 @@ class AssessmentNode:
         self.mcap_path, rrd = free_name(self.out_dir / f"{name}.mcap",
                                         self.out_dir / f"{name}.rrd")
         self.rrd_path = rrd if rerun else None
+        # every file of a live run, in order (with rotate_s: node.mcap, node.1.mcap, ... and
+        # node.rrd, node.1.rrd, ...)
+        self.mcap_paths = [self.mcap_path]
+        self.rrd_paths = [self.rrd_path] if rerun else []
         # crossing numbers go on across restarts of the node in this folder: the next one is
         # kept beside the recordings (written before each assessment is published, so that a
         # killed node may skip a number, never repeat one), not found by reading back files
@@ -125,6 +134,9 @@ class AssessmentNode:
         self.status_every_s = status_every_s
         self.on_result, self.on_event = on_result, on_event
         self.rotate_s = rotate_s
+        from assess.io.recording import fsync_policy
+
+        self.fsync = fsync_policy(fsync)
         self.counters = NodeCounters()
         from assess.io.inbox import Inbox
 
@@ -187,7 +199,7 @@ class AssessmentNode:
 
         from assess.io.meta import ask_meta
         from assess.io.recording import Recorder
-        from assess.io.zenoh_session import open_session
+        from assess.io.zenoh_session import declare_reliable_publisher, open_session
 
         self.assessor.crossing_base = _read_next(self.next_path)  # (live runs only)
         self.assessor.warm_up()  # the first crossing must not wait for the compiler
@@ -195,7 +207,9 @@ class AssessmentNode:
         rr = self._open_view()
         t_start = time.monotonic()
         with Recorder(self.mcap_path, metadata={"bridge": self.bridge, "process": "node"},
-                      rotate_s=self.rotate_s) as rec, open_session(self.cfg) as s:
+                      rotate_s=self.rotate_s, fsync=self.fsync,
+                      siblings=(".rrd",) if self.rrd_path is not None else (),
+                      on_rotate=self._rotate_view) as rec, open_session(self.cfg) as s:
             # the meta the sensors put when they start (a run can be over before a query of
             # a busy link is answered): kept for the file if no query answers first; declared
             # before the streams', so that sensors that wait for a strain subscriber find
@@ -209,8 +223,11 @@ class AssessmentNode:
                                                       self._alive, history=True)
             token = s.liveliness().declare_token(key(self.bridge, ALIVE_NODE))
             enc = zenoh.Encoding.APPLICATION_PROTOBUF
-            pub_a = s.declare_publisher(key(self.bridge, ASSESSMENT), encoding=enc,
-                                        congestion_control=zenoh.CongestionControl.BLOCK)
+            # the assessments through Zenoh's advanced publisher: numbered and cached, so
+            # that a subscriber recovers what a lost link took (assess.io.zenoh_session); a
+            # plain publisher on the same key, never put to, tells whether anyone listens
+            pub_a = declare_reliable_publisher(s, key(self.bridge, ASSESSMENT), encoding=enc)
+            self._match_a = s.declare_publisher(key(self.bridge, ASSESSMENT), encoding=enc)
             pub_s = s.declare_publisher(key(self.bridge, STATUS_NODE), encoding=enc)
             def ask():  # recorded, so that the file is self-describing
                 # up to 2 s: a query no queryable matches returns at once, and a busy link
@@ -271,10 +288,18 @@ class AssessmentNode:
                 alive.undeclare()
                 token.undeclare()
                 pub_a.undeclare()
+                self._match_a.undeclare()
                 pub_s.undeclare()
                 if rr is not None:
                     self._close_view(rr)
         return self.summary(time.monotonic() - t_start)
+
+    def _rotate_view(self, mcap_path, siblings) -> None:
+        """The MCAP file rotated: the view goes on in the .rrd file of the same name."""
+        self.mcap_paths.append(Path(mcap_path))
+        if self.rr is not None and siblings:
+            self.rrd_paths.append(Path(siblings[0]))
+            self.rr.rotate(siblings[0])
 
     def _close_view(self, rr) -> None:
         """Close the Rerun log; a served web viewer is stopped with the node (its ports
@@ -318,7 +343,8 @@ class AssessmentNode:
         rr = self._open_view()
         try:
             with Recorder(self.mcap_path, metadata={"bridge": self.bridge,
-                                                    "process": "assess"}) as rec:
+                                                    "process": "assess"},
+                          fsync=self.fsync) as rec:
                 if meta is not None:
                     rec.write(key(self.bridge, META), SCHEMAS[META], meta, 0)
                 for stream, data, t_ns in items:
@@ -414,14 +440,18 @@ class AssessmentNode:
             self.compute_s.append(time.monotonic() - t0)
             payload = assessment_message(self.bridge, r)
             if pub_a is not None:
-                heard = pub_a.matching_status.matching
+                heard = self._match_a.matching_status.matching
                 if not heard:  # counted in the status; said when it starts
                     self.unheard += 1
                     if self._heard:
+                        from assess.io.zenoh_session import RELIABLE_CACHE
+
                         self._event(None, f"no subscriber of {key(self.bridge, ASSESSMENT)} "
                                           f"matched: from crossing {r.crossing} on no "
-                                          f"recorder or tail hears the assessments (counted "
-                                          f"as assessments_unheard)", "WARN")
+                                          f"recorder or tail hears the assessments as they "
+                                          f"come (counted as assessments_unheard; the "
+                                          f"latest {RELIABLE_CACHE} are kept for a "
+                                          f"subscriber to recover)", "WARN")
                 self._heard = heard
                 pub_a.put(payload)
                 now_ns = time.time_ns()

@@ -3,8 +3,11 @@
 :func:`record_bridge` subscribes to spanwise/<bridge>/** and writes each message on the
 channel of its key (:class:`~assess.io.recording.Recorder`: chunks closed at least every
 second, so a killed recorder loses under a second; ``spanwise replay recover`` makes the
-rest an indexed file). A message that does not decode as its stream's schema is kept as it
-came on ``<key>/rejected``. Zenoh's callbacks only put each message on a bounded inbox
+rest an indexed file). The assessments come through Zenoh's advanced subscriber, which
+recovers from the node's cache what a lost link took (and, at the start, what the node
+published before: a restarted recorder records again the assessments the node still keeps,
+each with its crossing number). A message that does not decode as its stream's schema is
+kept as it came on ``<key>/rejected``. Zenoh's callbacks only put each message on a bounded inbox
 (:mod:`assess.io.inbox`); one writer thread drains it.
 """
 
@@ -17,6 +20,7 @@ import time
 from assess.wire import WireError, decode, encode
 from assess.wire.streams import (
     ALIVE_RECORD,
+    ASSESSMENT,
     EVERY,
     META,
     RECORDER,
@@ -35,7 +39,8 @@ __all__ = ["record_bridge"]
 def record_bridge(cfg, bridge: str, out, seconds: float | None = None,
                   stop: threading.Event | None = None, ready: threading.Event | None = None,
                   flush_s: float = 1.0, queue_size: int = 8192, queue_block_s: float = 1.0,
-                  status_every_s: float = 1.0, rotate_s: float | None = None) -> dict:
+                  status_every_s: float = 1.0, rotate_s: float | None = None,
+                  fsync: str | float = "chunk") -> dict:
     """Record every stream of ``bridge`` until ``seconds`` pass or ``stop`` is set.
 
     The recorder declares the liveliness token spanwise/<bridge>/alive/record (of
@@ -56,6 +61,8 @@ def record_bridge(cfg, bridge: str, out, seconds: float | None = None,
         Set ``stop`` to end the recording; ``ready`` is set once subscribed.
     flush_s, rotate_s : float
         Chunks closed at least every ``flush_s`` s; a new file every ``rotate_s`` s.
+    fsync : str or float
+        When the file is forced onto the disk (:func:`assess.io.recording.fsync_policy`).
     queue_size, queue_block_s : int, float
         The inbox (:mod:`assess.io.inbox`).
     status_every_s : float
@@ -71,7 +78,7 @@ def record_bridge(cfg, bridge: str, out, seconds: float | None = None,
     from assess.io.inbox import Inbox
     from assess.io.meta import ask_meta
     from assess.io.recording import Recorder
-    from assess.io.zenoh_session import open_session
+    from assess.io.zenoh_session import declare_reliable_subscriber, open_session
 
     every = bridge == "*"
     expr = all_bridges() if every else key(bridge, EVERY)
@@ -99,9 +106,20 @@ def record_bridge(cfg, bridge: str, out, seconds: float | None = None,
         return stream
 
     with Recorder(out, flush_s=flush_s, metadata={"bridge": bridge, "process": "record"},
-                  rotate_s=rotate_s) as rec, open_session(cfg) as s:
-        sub = s.declare_subscriber(expr, lambda smp: inbox.put(
-            "any", (str(smp.key_expr), smp.payload.to_bytes(), time.time_ns())))
+                  rotate_s=rotate_s, fsync=fsync) as rec, open_session(cfg) as s:
+        def put(smp):
+            inbox.put("any", (str(smp.key_expr), smp.payload.to_bytes(), time.time_ns()))
+
+        def put_plain(smp):  # the assessments come through their own subscriber
+            k = parse_key(str(smp.key_expr))
+            if k is None or k.stream != ASSESSMENT:
+                put(smp)
+
+        sub = s.declare_subscriber(expr, put_plain)
+        # the assessments through Zenoh's advanced subscriber: what a lost link took is
+        # recovered from the node's cache once it is back (assess.io.zenoh_session)
+        sub_a = declare_reliable_subscriber(
+            s, all_bridges(ASSESSMENT) if every else key(bridge, ASSESSMENT), put)
         pub = s.declare_publisher(status_key, encoding=zenoh.Encoding.APPLICATION_PROTOBUF)
         # what `replay play --wait-for record` waits for
         token = s.liveliness().declare_token(key(RECORDER if every else bridge, ALIVE_RECORD))
@@ -146,6 +164,7 @@ def record_bridge(cfg, bridge: str, out, seconds: float | None = None,
                     next_ask = time.monotonic() + 1.0
         finally:
             sub.undeclare()
+            sub_a.undeclare()
             while True:  # what arrived before the subscriber went
                 try:
                     topic, data, t_ns = inbox.get_nowait()
