@@ -23,7 +23,10 @@ With the node's MCAP file, the .rrd file rotates (:meth:`RerunLog.rotate`: node.
 node.1.rrd, ... beside node.mcap, node.1.mcap, ...); every crossing is in one of them.
 
 Logging uses ``send_columns`` for sample data (per-sample ``log`` calls cost about 0.1 ms
-each, too slow for 16 gauges at 1 kHz). Analytics are switched off before the first use.
+each, too slow for 16 gauges at 1 kHz), the raw strain in batches of ``RAW_BATCH_S`` of data
+(a call per frame of 50 samples cost about as much as the assessment of the frame; a batch
+goes out before each crossing, rotation and the end, so the view lags the data by at most
+that). Analytics are switched off before the first use.
 """
 
 from __future__ import annotations
@@ -41,7 +44,9 @@ import numpy as np
 # the vehicles of an event on the span view, in order of entry
 _VEHICLE_COLOURS = ((30, 110, 220), (230, 120, 20), (40, 160, 60), (170, 50, 170), (200, 40, 40))
 
-__all__ = ["RerunLog", "analytics_off", "group_processes", "stop_group"]
+__all__ = ["RAW_BATCH_S", "RerunLog", "analytics_off", "group_processes", "stop_group"]
+
+RAW_BATCH_S = 0.5  # s of raw strain sent to Rerun at once
 
 
 def analytics_off() -> None:
@@ -100,6 +105,7 @@ class RerunLog:
             self.rec.set_sinks(*sinks)
         self.path = Path(path) if path is not None else None
         self.paths = [self.path] if path is not None else []
+        self._raw: list = []  # raw strain blocks not sent yet
         self.names = list(gauge_names)
         self.span = float(span)
         self.gauge_x = np.asarray(gauge_x, float)
@@ -125,6 +131,7 @@ class RerunLog:
         if self.path is None:
             return
         rr = self.rr
+        self._send_raw()
         self.rec.flush()
         sinks = [rr.FileSink(str(path))]
         if self.url is not None:
@@ -135,16 +142,30 @@ class RerunLog:
         self._static()
 
     def strain(self, t_ns: np.ndarray, strain: np.ndarray) -> None:
-        """A block of raw samples (n, n_gauges), plain strain."""
+        """A block of raw samples (n, n_gauges), plain strain (sent once ``RAW_BATCH_S``
+        of them are in)."""
+        t_ns = np.asarray(t_ns, "int64")
+        if t_ns.size == 0:
+            return
+        self._raw.append((t_ns, np.asarray(strain, float)))
+        if t_ns[-1] - self._raw[0][0][0] >= RAW_BATCH_S * 1e9:
+            self._send_raw()
+
+    def _send_raw(self) -> None:
+        if not self._raw:
+            return
         rr = self.rr
+        t = np.concatenate([b[0] for b in self._raw])
+        y = np.concatenate([b[1] for b in self._raw])
+        self._raw = []
         self.rec.send_columns(
-            "gauges/raw", indexes=[rr.TimeColumn("time", duration=np.asarray(t_ns, "int64")
-                                                 .astype("timedelta64[ns]"))],
-            columns=rr.Scalars.columns(scalars=np.asarray(strain, float) * 1e6))
+            "gauges/raw", indexes=[rr.TimeColumn("time", duration=t.astype("timedelta64[ns]"))],
+            columns=rr.Scalars.columns(scalars=y * 1e6))
 
     def crossing(self, r, t_ns_of) -> None:
         """One :class:`~assess.estimation.online.CrossingResult`; ``t_ns_of`` maps the
         estimate's seconds to the data clock's integer ns."""
+        self._send_raw()
         rr, rec, e = self.rr, self.rec, r.estimate
         t = np.array([t_ns_of(v) for v in e.times], "int64").astype("timedelta64[ns]")
         rec.send_columns("gauges/filtered", indexes=[rr.TimeColumn("time", duration=t)],
@@ -214,6 +235,7 @@ class RerunLog:
         """Flush and close the recording; the viewer, if any, keeps running unless
         ``stop_viewer`` (then its whole process group is stopped: the ``python -m rerun``
         wrapper and the native viewer it started)."""
+        self._send_raw()
         self.rec.flush()
         self.rec.disconnect()
         if stop_viewer and self.viewer is not None:
