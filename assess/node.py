@@ -432,13 +432,19 @@ class AssessmentNode:
         for n in self.assessor.take_not_assessed():  # every vehicle accounted for
             self.not_assessed.append(n)
             self._event(to_ns(n.entry_s[0]) if n.entry_s.size else None, str(n), "WARN")
+        if not results:
+            return
+        if pub_a is not None:  # live: the next number kept first (offline: a rerun of a
+            # recording numbers as the live node did)
+            _write_next(self.next_path, max(r.crossing for r in results) + 1)
+        # published first, all of them (an event's latency ends with its last vehicle's),
+        # then recorded and drawn
+        payloads, stamps = [], []
         exits: dict[int, list[float]] = {}  # each event's vehicles' last exits, wall clock
         for r in results:
-            if pub_a is not None:  # live: the next number kept first (offline: a rerun of a
-                # recording numbers as the live node did)
-                _write_next(self.next_path, r.crossing + 1)
             self.compute_s.append(time.monotonic() - t0)
             payload = assessment_message(self.bridge, r)
+            payloads.append(payload)
             if pub_a is not None:
                 heard = self._match_a.matching_status.matching
                 if not heard:  # counted in the status; said when it starts
@@ -454,21 +460,23 @@ class AssessmentNode:
                                           f"subscriber to recover)", "WARN")
                 self._heard = heard
                 pub_a.put(payload)
-                now_ns = time.time_ns()
+                stamps.append(time.time_ns())
             else:  # offline: the data's own clock, so that a rerun writes the same file
-                now_ns = to_ns(r.exit_s[-1])
-            rec.write(key(self.bridge, ASSESSMENT), SCHEMAS[ASSESSMENT], payload, now_ns)
+                stamps.append(to_ns(r.exit_s[-1]))
             t_exit = self._exit_wall.pop(exit_key(r), None)
             if t_exit is not None:
                 exits.setdefault(r.event, []).append(t_exit)
+        published = time.monotonic()
+        for ts in exits.values():  # an event's latency: from its last axle leaving
+            self.latencies.append(published - max(ts))
+        for r, payload, now_ns in zip(results, payloads, stamps, strict=True):
+            rec.write(key(self.bridge, ASSESSMENT), SCHEMAS[ASSESSMENT], payload, now_ns)
             self.results.append(r)
             self.crossings += 1
             if self.rr is not None:
                 self.rr.crossing(r, to_ns)
             if self.on_result is not None:
                 self.on_result(r)
-        for ts in exits.values():  # an event's latency: from its last axle leaving
-            self.latencies.append(time.monotonic() - max(ts))
 
     def _event(self, t_ns, text, level="WARN") -> None:
         log.info(text)
