@@ -4,7 +4,8 @@
 
 - assess: `spanwise assess`'s work (assess_recording: decode, estimate, MCAP, .rrd) on a
   recording of ``--gauges`` gauges at 1 kHz, fleet traffic on a class A road; data seconds per
-  wall second on one core, with and without the .rrd view;
+  wall second with the estimates on every core (its default) and on one, with and without
+  the .rrd view (the pool's start-up included);
 - play: the recording published as fast as possible (replay.player.play) to a subscriber in
   another process that counts every frame;
 - recorder: ``--bridges`` bridges' frames (16 gauges, 50-sample frames) published as fast as
@@ -15,6 +16,7 @@
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import multiprocessing as mp
 import tempfile
@@ -96,13 +98,18 @@ def main() -> None:
         rec = read_mcap(p)
         frames = [decode("StrainFrame", d) for st, d, _ in rec.items if st == "strain"]
         data_s = sum(f.n_samples for f in frames) / g.sample_rate
-        for view in (True, False):
+        # spanwise assess's default is every core; one worker where the version has none
+        pooled = "workers" in inspect.signature(assess_recording).parameters
+        for view, workers in ((True, None), (False, None), (True, 1), (False, 1)):
+            if workers == 1 and not pooled:
+                continue
+            kw = {"workers": workers} if pooled else {}
             t0 = time.perf_counter()
-            s, res = assess_recording(rec, Path(tmp) / f"a{view}", rerun=view)
+            s, res = assess_recording(rec, Path(tmp) / f"a{view}{workers}", rerun=view, **kw)
             w = time.perf_counter() - t0
-            out[f"assess{'_rrd' if view else ''}"] = {"data_s": data_s, "wall_s": w,
-                                                      "x_real_time": data_s / w,
-                                                      "crossings": len(res)}
+            name = f"assess{'_rrd' if view else ''}{'_1core' if workers == 1 else ''}"
+            out[name] = {"data_s": data_s, "wall_s": w, "x_real_time": data_s / w,
+                         "crossings": len(res)}
         port = free_port()
         q = MP.Queue()
         c = MP.Process(target=_counter, args=(port, "rb", len(frames), q))
@@ -137,7 +144,9 @@ def main() -> None:
     if a.json:
         print(json.dumps(out))
         return
-    for k in ("assess_rrd", "assess"):
+    for k in ("assess_rrd", "assess", "assess_rrd_1core", "assess_1core"):
+        if k not in out:
+            continue
         r = out[k]
         print(f"{k:10s}: {r['data_s']:.0f} s of data in {r['wall_s']:.2f} s = "
               f"{r['x_real_time']:.0f}x real time ({r['crossings']} crossings)")

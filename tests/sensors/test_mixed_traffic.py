@@ -2,8 +2,8 @@
 and meeting vehicles, the detectors of both lanes, one truth per vehicle, and a vehicle alone
 simulated exactly as its crossing."""
 
-import hashlib
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -242,28 +242,54 @@ OLD_FIELDS = ["bridge", "crossing", "t_enter_ns", "t_exit_ns", "speed_ms", "axle
               "axle_offsets_m", "gvw_N", "daf", "fdaf", "cop_m", "static_cop_m",
               "static_max_mid_Nm", "static_max_Nm", "max_total_Nm", "max_total_mid_Nm",
               "safety_coefficient", "vehicle", "uplift_steps", "gauge_zero_ue", "gauge_faults"]
-# sha256 (first 16 hex digits) of the strain, axles and truth (its fields before mixed
-# traffic) of a fixed and a fleet run, computed before mixed traffic was added
-BEFORE_MIXED = {("fixed", 2, "A", 3): "72dd37567f9ba6b6", ("fleet", 3, "B", 4): "c71ec059fb06be0d"}
+# The records of a fixed and a fleet run as the code before mixed traffic made them: their
+# frames' times, axle passages and truth (its fields before mixed traffic) exactly, their
+# strains by per-gauge sums, sums of squares, peaks and first samples (a bitwise digest of
+# them, as this test first held, broke on a numpy update that moves last bits: 1e-9 relative
+# holds any change of the model out and lets such round-off through). Taken with the code the
+# digests were of (unchanged in what it simulates since; the digests held at its last run).
+BEFORE_MIXED = json.loads((Path(__file__).with_name("single_lane_records.json")).read_text())
 
 
-@pytest.mark.parametrize("kind, n, road, seed", list(BEFORE_MIXED))
-def test_single_lane_kinds_give_the_records_they_gave_before(kind, n, road, seed):
+def _close(a, b, path=""):
+    if isinstance(a, float) or isinstance(b, float):
+        assert a == pytest.approx(b, rel=1e-9, abs=1e-300), path
+    elif isinstance(a, list | tuple):
+        assert len(a) == len(b), path
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            _close(x, y, f"{path}[{i}]")
+    elif isinstance(a, dict):
+        assert a.keys() == b.keys(), path
+        for k in a:
+            _close(a[k], b[k], f"{path}.{k}")
+    else:
+        assert a == b, path
+
+
+@pytest.mark.parametrize("case", list(BEFORE_MIXED))
+def test_single_lane_kinds_give_the_records_they_gave_before(case):
+    kind, n, road, seed = case.split("-")
     beam = beam_preset(25)
-    sim = BridgeSimulation("b", beam, default_layout(beam, 3), TrafficSpec(kind, n, road=road),
-                           MeasurementModel(noise_ue=1.0), seed=seed)
-    h = hashlib.sha256()
-    truths = []
+    sim = BridgeSimulation("b", beam, default_layout(beam, 3),
+                           TrafficSpec(kind, int(n), road=road),
+                           MeasurementModel(noise_ue=1.0), seed=int(seed))
+    frames, t0, axles, truths = [], [], [], []
     for k, e in sim.events():
         if k == "strain":
-            h.update(np.ascontiguousarray(e.strain).tobytes())
-            h.update(str(e.t0_ns).encode())
+            frames.append(np.asarray(e.strain))
+            t0.append(int(e.t0_ns))
         elif k == "axle":
-            h.update(repr((e.seq, e.t_ns, e.detector, e.x_m)).encode())
+            axles.append([int(e.seq), int(e.t_ns), e.detector, float(e.x_m)])
         elif k == "truth":
-            h.update(json.dumps({f: e[f] for f in OLD_FIELDS}).encode())
             truths.append(e)
-    assert h.hexdigest()[:16] == BEFORE_MIXED[(kind, n, road, seed)]
+    y = np.vstack(frames)
+    got = {"frame_t0_ns": t0, "samples": int(y.shape[0]),
+           "strain_sum": y.sum(axis=0).tolist(), "strain_sum_sq": (y**2).sum(axis=0).tolist(),
+           "strain_first": y[:3].tolist(), "strain_peak": np.abs(y).max(axis=0).tolist(),
+           "axles": axles,
+           "truths": [json.loads(json.dumps({f: e[f] for f in OLD_FIELDS}, default=float))
+                      for e in truths]}
+    _close(got, BEFORE_MIXED[case])
     for tr in truths:
         assert (tr["event"], tr["lane"], tr["event_vehicles"], tr["event_crossings"]) == (
             tr["crossing"], "forward", 1, [tr["crossing"]])
