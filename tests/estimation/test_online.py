@@ -1,6 +1,8 @@
 """The running assessment: crossings found as the streams arrive, independent of how the
 strain and axle streams interleave; gaps, restarts and the characteristic values."""
 
+import concurrent.futures
+
 import numpy as np
 import pytest
 
@@ -157,3 +159,40 @@ def test_memory_is_bounded_however_long_the_stream(stream):
         (res[1].estimate.fdaf + res[2].estimate.fdaf) / 2, rel=1e-12)
     with pytest.raises(ValueError, match="window"):
         OnlineAssessor(EstimatorModel(b, g.positions, g.depth), g.sample_rate, 1e-6, window=0)
+
+
+class _Inline(concurrent.futures.Executor):
+    """Runs what is submitted at once, and counts it."""
+
+    def __init__(self):
+        self.calls = 0
+
+    def submit(self, fn, /, *args, **kwargs):
+        self.calls += 1
+        f = concurrent.futures.Future()
+        f.set_result(fn(*args, **kwargs))
+        return f
+
+
+def test_an_event_is_estimated_once_before_it_closes(stream):
+    """The estimate is made once the event's strain is in, while another vehicle could still
+    join it, and used when it closes (each event estimated exactly once on clean data, the
+    results the same as in line); the frame that closes the event has no estimate left to
+    make."""
+    b, g, events = stream
+    ex = _Inline()
+    a = _assessor(b, g, estimates=ex)
+    closing = []  # the estimates made while the frame that closed an event was assessed
+    out = []
+    for kind, it in events:
+        before = ex.calls
+        got = (a.add_strain(it.t0_ns * 1e-9, it.strain) if kind == "strain" else
+               a.add_axle(it.t_ns * 1e-9, it.detector) if kind == "axle" else [])
+        if got:
+            closing.append(ex.calls - before)
+        out += got
+    inline = _feed(_assessor(b, g), events)
+    assert len(out) == len(inline) == 3 and ex.calls == 3
+    assert closing == [0, 0, 0]
+    for r1, r2 in zip(out, inline, strict=True):
+        assert r1.estimate.fdaf == r2.estimate.fdaf and r1.crossing == r2.crossing
