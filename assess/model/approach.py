@@ -43,9 +43,10 @@ def approach_transition(sys: CoupledSystem, dt: float, theta: float):
 
     Returns
     -------
-    (A, B, A^T, B^T)
-        s_{n+1} = A s_n + B r_theta,n with s = (u, u', u'') (Appendix B); the transposes
-        contiguous, for the compiled recurrence. Cached on the system.
+    (A, B, A_a, B_a)
+        s_{n+1} = A s_n + B r_theta,n with s = (u, u', u'') (Appendix B), and its acceleration
+        rows A_a = A[2n:], B_a = B[2n:] contiguous, for the compiled recurrence
+        (:func:`_approach_steps`). Cached on the system.
     """
     def make():
         v = sys.vehicle
@@ -56,7 +57,8 @@ def approach_transition(sys: CoupledSystem, dt: float, theta: float):
                 Kt[dof, dof] += v.tyre_stiffness[i]
                 Er[dof, i] = -v.tyre_stiffness[i]
         A, Bm = wilson_step_matrices(v.mass, v.damping, Kt, Er, dt, theta)
-        return A, Bm, np.ascontiguousarray(A.T), np.ascontiguousarray(Bm.T)
+        nv = v.n_dof
+        return A, Bm, np.ascontiguousarray(A[2 * nv:]), np.ascontiguousarray(Bm[2 * nv:])
     return sys.cached(("approach", dt, theta), make)
 
 
@@ -115,36 +117,45 @@ def _free_mode(A, s, out):
 
 
 @numba.njit(cache=True, boundscheck=False, fastmath=True)
-def _approach_steps(AT, BT, r_theta, r_n, n_h, dof, kt, P, margin, Z, Zd, Zdd, Ft, store):
-    """Rows 1..n_h of Z, Zd, Zdd, Ft from row 0 by s <- A s + B r_theta (s = (u, u', u''));
-    the beam rows stay 0 (only row n_h is written unless ``store``). Takes A^T and B^T so
-    that the inner loops run along contiguous columns. Returns False as soon as a tyre force
-    (Eq. 5 on the rigid road) drops below ``margin`` of its static load.
+def _approach_steps(Aa, Ba, dt, r_theta, r_n, n_h, dof, kt, P, margin, Z, Zd, Zdd, Ft, store):
+    """Rows 1..n_h of Z, Zd, Zdd, Ft from row 0 by the Wilson-theta step of the vehicle on its
+    rigid road; the beam rows stay 0 (only row n_h is written unless ``store``). Only the
+    acceleration rows of s <- A s + B r_theta are a dense product (a1 = A_a s + B_a r_theta,
+    B1-B4); the displacement and velocity follow from a1 by B5-B6, which is what the other
+    rows of A say.
+    Returns False as soon as a tyre force (Eq. 5 on the rigid road) drops below ``margin`` of
+    its static load.
     """
-    nv = AT.shape[0] // 3
+    nv = Aa.shape[0]
     m = 3 * nv
-    na = BT.shape[0]
-    cur = np.empty(m)
-    nxt = np.empty(m)
+    na = Ba.shape[1]
+    cur = np.empty(m)  # s = (u, u', u'')
+    a1 = np.empty(nv)
+    h2_3 = dt * dt / 3.0
+    h2_6 = dt * dt / 6.0
+    h_2 = 0.5 * dt
     for p in range(nv):
         cur[p] = Z[0, p]
         cur[nv + p] = Zd[0, p]
         cur[2 * nv + p] = Zdd[0, p]
     for k in range(n_h):
-        for p in range(m):
-            nxt[p] = 0.0
-        for q in range(m):
-            c = cur[q]
-            col = AT[q]
-            for p in range(m):
-                nxt[p] += c * col[p]
-        for i in range(na):
-            c = r_theta[k, i]
-            col = BT[i]
-            for p in range(m):
-                nxt[p] += c * col[p]
-        for p in range(m):
-            cur[p] = nxt[p]
+        # (B1)-(B4): a1 = A_a s + B_a r_theta
+        # (each a dot product into a scalar: no store in the inner loops)
+        for p in range(nv):
+            acc = 0.0
+            row_a = Aa[p]
+            for q in range(m):
+                acc += row_a[q] * cur[q]
+            row_b = Ba[p]
+            for i in range(na):
+                acc += row_b[i] * r_theta[k, i]
+            a1[p] = acc
+        # (B5) d1 = d + dt v + dt^2/3 a + dt^2/6 a1, (B6) v1 = v + dt/2 (a + a1)
+        for p in range(nv):
+            a0 = cur[2 * nv + p]
+            cur[p] += dt * cur[nv + p] + h2_3 * a0 + h2_6 * a1[p]
+            cur[nv + p] += h_2 * (a0 + a1[p])
+            cur[2 * nv + p] = a1[p]
         row = k + 1
         for i in range(na):
             y = cur[dof[i]] if dof[i] >= 0 else 0.0
@@ -184,8 +195,8 @@ def rigid_road_rows(sys, start: int, stop: int, r_n, r_theta, dt, theta, Z, Zd, 
         Ft[start + 1: stop + 1] = v.static_loads
         Z[start + 1: stop + 1] = Zd[start + 1: stop + 1] = Zdd[start + 1: stop + 1] = 0.0
         return True
-    _, _, AT, BT = approach_transition(sys, float(dt), float(theta))
-    return bool(_approach_steps(AT, BT, np.ascontiguousarray(r_theta[start:]),
+    _, _, Aa, Ba = approach_transition(sys, float(dt), float(theta))
+    return bool(_approach_steps(Aa, Ba, float(dt), np.ascontiguousarray(r_theta[start:]),
                                 np.ascontiguousarray(r_n[start:]), stop - start, v.axle_dof,
                                 v.tyre_stiffness, v.static_loads, APPROACH_CONTACT_MARGIN,
                                 Z[start:], Zd[start:], Zdd[start:], Ft[start:], True))
@@ -228,8 +239,8 @@ def approach_rows(sys, step0, r_n, r_theta, dt, theta, Z, Zd, Zdd, Ft,
         Z[: step0 + 1], Zd[: step0 + 1], Zdd[: step0 + 1] = 0.0, 0.0, 0.0
         Ft[: step0 + 1] = v.static_loads
         return step0
-    _, _, AT, BT = approach_transition(sys, float(dt), float(theta))
-    ok = _approach_steps(AT, BT, np.ascontiguousarray(r_theta), np.ascontiguousarray(r_n),
-                         step0, v.axle_dof, v.tyre_stiffness, v.static_loads,
-                         APPROACH_CONTACT_MARGIN, Z, Zd, Zdd, Ft, store)
+    _, _, Aa, Ba = approach_transition(sys, float(dt), float(theta))
+    ok = _approach_steps(Aa, Ba, float(dt), np.ascontiguousarray(r_theta),
+                         np.ascontiguousarray(r_n), step0, v.axle_dof, v.tyre_stiffness,
+                         v.static_loads, APPROACH_CONTACT_MARGIN, Z, Zd, Zdd, Ft, store)
     return step0 if ok else 0

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from assess.errors import ConfigError
-from assess.model.batch import LANES, CrossingCase, simulate_batch
+from assess.model.batch import CrossingCase, lane_chunks, simulate_batch
 from assess.model.beam import Beam
 from assess.model.road import RoadProfile
 from assess.model.settings import DEFAULT_SETTINGS, Settings
@@ -59,8 +59,8 @@ def speed_sweep(
         raise ConfigError("speeds: at least one speed is needed")
     rows = []
     # batches of crossings side by side in the vector lanes (assess.model.batch)
-    for start in range(0, speeds.size, LANES):
-        chunk = speeds[start:start + LANES]
+    for part in lane_chunks(speeds.size):
+        chunk = speeds[part]
         cases = [CrossingCase(vehicle, float(c), road, approach) for c in chunk]
         for c, m in zip(chunk, simulate_batch(cases, beam, settings), strict=True):
             rows.append(SweepRow(float(c), m.daf, m.fdaf, m.cop, m.safety_coefficient,
