@@ -341,9 +341,15 @@ def _field_maximum(xs, ST, kappa, X, dt, F, b, L, i_mid):
     # until no bound can beat the best value found
     key = np.maximum(ub, ubk)
     first = int(np.argmax(ub))
-    cand = np.flatnonzero(key > 0.0)
-    order = cand[np.argsort(-key[cand])]
-    for r in range(order.shape[0] + 1):
+    order = np.empty(0, np.int64)  # the rest, in decreasing order of their bounds
+    for r in range(n_t + 1):
+        if r == 1:
+            # once the most promising step is visited, only the bounds above its value can
+            # matter: those few are sorted (not every step of the crossing)
+            cand = np.flatnonzero((key > 0.0) & (key > best))
+            order = cand[np.argsort(-key[cand])]
+        if r > order.shape[0]:
+            break
         n = first if r == 0 else order[r - 1]
         if r > 0 and key[n] <= best:
             break
