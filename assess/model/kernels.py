@@ -165,6 +165,8 @@ def crossing_steps(vehicle, beam, motion, steps, road, state, active):
     gtz = np.empty(na)
     cap = np.empty((na, na))
     yv = np.empty(na)
+    dg = np.empty(na)  # D and 1/D of cap = L D L^T
+    inv_d = np.empty(na)
     act = np.empty(na, np.int64)
     contact = np.ones(na, np.bool_)
     dact = np.ones(nv, np.bool_)
@@ -301,26 +303,30 @@ def crossing_steps(vehicle, beam, motion, steps, road, state, active):
                         acc += 1.0 / (s_fac * kt[ip])
                     cap[p, q] = acc
                     cap[q, p] = acc
-            # Cholesky solve cap y = G^T z (cap is symmetric positive definite)
+            # solve cap y = G^T z by cap = L D L^T (cap is symmetric positive definite; L unit
+            # lower triangular in cap's lower triangle, 1/D in inv_d): one division per tyre
+            # and no square root on the step's critical path
             for p in range(m_act):
-                for q in range(p + 1):
-                    acc = cap[p, q]
-                    for r in range(q):
-                        acc -= cap[p, r] * cap[q, r]
-                    if p == q:
-                        cap[p, p] = math.sqrt(acc)
-                    else:
-                        cap[p, q] = acc / cap[q, q]
+                acc = cap[p, p]
+                for r in range(p):
+                    acc -= cap[p, r] * cap[p, r] * dg[r]
+                dg[p] = acc
+                inv_d[p] = 1.0 / acc
+                for q in range(p + 1, m_act):
+                    acc = cap[q, p]
+                    for r in range(p):
+                        acc -= cap[q, r] * cap[p, r] * dg[r]
+                    cap[q, p] = acc * inv_d[p]
             for p in range(m_act):
                 acc = gtz[p]
                 for r in range(p):
                     acc -= cap[p, r] * yv[r]
-                yv[p] = acc / cap[p, p]
+                yv[p] = acc
             for p in range(m_act - 1, -1, -1):
-                acc = yv[p]
+                acc = yv[p] * inv_d[p]
                 for r in range(p + 1, m_act):
                     acc -= cap[r, p] * yv[r]
-                yv[p] = acc / cap[p, p]
+                yv[p] = acc
             # a_theta = z - S0^-1 G y
             for k in range(nl):
                 a_th[k] = zz[k]
@@ -469,6 +475,8 @@ def batch_steps(vehicle, beam, steps, road, start, out):
     ath = np.zeros((n, B))
     gtz = np.zeros((na, B))
     cap = np.zeros((na, na, B))
+    dg = np.zeros((na, B))  # D and 1/D of cap = L D L^T
+    inv_d = np.zeros((na, B))
     y = np.zeros((na, B))
     cf = np.ones((na, B))  # 1.0 in contact, 0.0 lifted
     inv_s = np.empty((na, B))
@@ -611,23 +619,29 @@ def batch_steps(vehicle, beam, steps, road, start, out):
                     for l in range(B):
                         cpq[l] = tmp[l]
                         cqp[l] = tmp[l]
-            # Cholesky of cap in every lane at once, then the two triangular solves
+            # cap = L D L^T in every lane at once (L unit lower triangular in cap's lower
+            # triangle, 1/D in inv_d), then the two triangular solves
             for p in range(na):
-                for q in range(p + 1):
-                    cpq = cap[p, q]
+                cpp, dgp, idp = cap[p, p], dg[p], inv_d[p]
+                for l in range(B):
+                    tmp[l] = cpp[l]
+                for r in range(p):
+                    cpr, dgr = cap[p, r], dg[r]
                     for l in range(B):
-                        tmp[l] = cpq[l]
-                    for r in range(q):
-                        cpr, cqr = cap[p, r], cap[q, r]
+                        tmp[l] -= cpr[l] * cpr[l] * dgr[l]
+                for l in range(B):
+                    dgp[l] = tmp[l]
+                    idp[l] = 1.0 / tmp[l]
+                for q in range(p + 1, na):
+                    cqp = cap[q, p]
+                    for l in range(B):
+                        tmp[l] = cqp[l]
+                    for r in range(p):
+                        cqr, cpr, dgr = cap[q, r], cap[p, r], dg[r]
                         for l in range(B):
-                            tmp[l] -= cpr[l] * cqr[l]
-                    if p == q:
-                        for l in range(B):
-                            cpq[l] = math.sqrt(tmp[l])
-                    else:
-                        cqq = cap[q, q]
-                        for l in range(B):
-                            cpq[l] = tmp[l] / cqq[l]
+                            tmp[l] -= cqr[l] * cpr[l] * dgr[l]
+                    for l in range(B):
+                        cqp[l] = tmp[l] * idp[l]
             for p in range(na):
                 yp, g = y[p], gtz[p]
                 for l in range(B):
@@ -636,20 +650,18 @@ def batch_steps(vehicle, beam, steps, road, start, out):
                     cpr, yr = cap[p, r], y[r]
                     for l in range(B):
                         tmp[l] -= cpr[l] * yr[l]
-                cpp = cap[p, p]
                 for l in range(B):
-                    yp[l] = tmp[l] / cpp[l]
+                    yp[l] = tmp[l]
             for p in range(na - 1, -1, -1):
-                yp = y[p]
+                yp, idp = y[p], inv_d[p]
                 for l in range(B):
-                    tmp[l] = yp[l]
+                    tmp[l] = yp[l] * idp[l]
                 for r in range(p + 1, na):
                     crp, yr = cap[r, p], y[r]
                     for l in range(B):
                         tmp[l] -= crp[l] * yr[l]
-                cpp = cap[p, p]
                 for l in range(B):
-                    yp[l] = tmp[l] / cpp[l]
+                    yp[l] = tmp[l]
             # a_theta = zz - S0^-1 G y
             for k in range(nv + Nm):
                 ak, zk = ath[k], zz[k]
