@@ -401,7 +401,8 @@ def _modal_table_T_cached(n: int, x_first: float, x_last: float, span: float, mo
 
 def _modal_table_T(xs: np.ndarray, span: float, modes: int) -> np.ndarray:
     """S transposed, (modes, n_x), cached for uniform grids (the section grid is one)."""
-    if xs.size > 2 and np.allclose(np.diff(xs), xs[1] - xs[0], rtol=0, atol=1e-12):
+    # (|diff - h| <= 1e-12 everywhere, as np.allclose(rtol=0) says, without its overhead)
+    if xs.size > 2 and bool(np.abs(np.diff(xs) - (xs[1] - xs[0])).max() <= 1e-12):
         return _modal_table_T_cached(xs.size, float(xs[0]), float(xs[-1]), float(span), modes)
     return np.ascontiguousarray(mode_shapes(xs, span, modes).T)
 
