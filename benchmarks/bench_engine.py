@@ -36,6 +36,7 @@ import numpy as np  # noqa: E402
 from assess.model import ArticulatedTruck, Settings, beam_preset, iso8608_profile, simulate  # noqa: E402
 from assess.model.batch import CrossingCase, simulate_batch  # noqa: E402
 from assess.model.event import Event, EventVehicle, simulate_event  # noqa: E402
+from assess.model.memory import retain_freed_memory  # noqa: E402
 from assess.units import kmh_to_ms  # noqa: E402
 
 BEAM = beam_preset(25)
@@ -103,6 +104,7 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     a = ap.parse_args()
     R = a.repeats
+    retain_freed_memory()  # as a campaign's processes do (assess.model.memory)
     road = _profiles(1)[0]
     t = time.perf_counter()
     _profiles(20, 7)

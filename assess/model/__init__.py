@@ -8,7 +8,6 @@ from assess.model.crossing import (
     simulate,
     static_summary,
 )
-from assess.model.memory import retain_freed_memory
 from assess.model.road import ISO8608, ProfileConvention, RoadProfile, iso8608_profile, smooth_road
 from assess.model.settings import DEFAULT_SETTINGS, Settings
 from assess.model.vehicle import (
@@ -18,10 +17,6 @@ from assess.model.vehicle import (
     RigidVehicle,
     VehicleSystem,
 )
-
-# Crossings allocate and free MB-sized arrays one after another: keep the freed memory for
-# the next one instead of faulting it in again (assess.model.memory).
-retain_freed_memory()
 
 __all__ = [
     "BEAM_PRESETS",

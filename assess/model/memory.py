@@ -8,6 +8,10 @@ again and the kernel zeroes it: on a class A crossing that was 43 % of the time
 (docs/PERFORMANCE.md, "Engine"). :func:`retain_freed_memory` raises both thresholds, so
 freed blocks stay in the heap and are reused; the process keeps its peak heap (up to
 ``trim`` bytes free) instead of returning it between crossings.
+
+It is a setting of the whole process, so it is made by the processes that run crossings one
+after another (each task of a campaign, :mod:`assess.studies.campaigns`, and the benchmarks),
+not on import: the assessment node, whose threads exchange messages, keeps glibc's defaults.
 """
 
 from __future__ import annotations
