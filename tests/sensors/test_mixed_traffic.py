@@ -243,8 +243,10 @@ OLD_FIELDS = ["bridge", "crossing", "t_enter_ns", "t_exit_ns", "speed_ms", "axle
               "static_max_mid_Nm", "static_max_Nm", "max_total_Nm", "max_total_mid_Nm",
               "safety_coefficient", "vehicle", "uplift_steps", "gauge_zero_ue", "gauge_faults"]
 # sha256 (first 16 hex digits) of the strain, axles and truth (its fields before mixed
-# traffic) of a fixed and a fleet run, computed before mixed traffic was added
-BEFORE_MIXED = {("fixed", 2, "A", 3): "72dd37567f9ba6b6", ("fleet", 3, "B", 4): "c71ec059fb06be0d"}
+# traffic) of a fixed and a fleet run, computed before mixed traffic was added; re-recorded
+# when the engine's approach recurrence and capacitance solve changed their rounding (the
+# strain and axles bit for bit the same, the truth's factors within 3e-15 relative)
+BEFORE_MIXED = {("fixed", 2, "A", 3): "a9d17a370702a505", ("fleet", 3, "B", 4): "771cb4efda45435b"}
 
 
 @pytest.mark.parametrize("kind, n, road, seed", list(BEFORE_MIXED))
