@@ -5,7 +5,7 @@ import pytest
 
 from assess.model import ArticulatedTruck, MovingForce, Settings, iso8608_profile, simulate
 from assess.model.approach import approach_rows
-from assess.model.batch import LANES, CrossingCase, simulate_batch
+from assess.model.batch import LANES, CrossingCase, lane_chunks, simulate_batch
 from assess.model.coupled import coupled_system_for
 from assess.model.motion import Motion
 from assess.model.reference import integrate_reference
@@ -87,3 +87,13 @@ def test_crossing_onto_a_vibrating_beam_equals_reference(beam25, cls, approach):
     assert f.result.uplift_steps == r.result.uplift_steps
     rest = simulate(ArticulatedTruck(), beam25, 20.0, road, approach, s)
     assert f.metrics().fdaf != pytest.approx(rest.metrics().fdaf, abs=1e-4)
+
+
+@pytest.mark.parametrize("n", [0, 1, LANES, LANES + 1, 101])
+def test_lane_chunks_cover_every_case_once_in_balanced_chunks(n):
+    chunks = lane_chunks(n)
+    covered = [k for c in chunks for k in range(n)[c]]
+    assert covered == list(range(n))
+    sizes = [c.stop - c.start for c in chunks]
+    assert all(0 < s <= LANES for s in sizes)
+    assert not sizes or max(sizes) - min(sizes) <= len(sizes)
