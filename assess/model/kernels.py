@@ -4,7 +4,7 @@ Both kernels take the step of :mod:`assess.model.coupled` (Eq. B1 imposed at t_n
 B2-B6 around it) and solve S_theta = S_0 + sum_contact s_i g_i g_i^T (s_i = tau^2/6 k_ti)
 through the Sherman-Morrison-Woodbury identity: S_0 is block diagonal and constant
 (:func:`assess.model.coupled.step_constants`), so each step costs one small capacitance
-matrix (one row and column per tyre in contact) and its Cholesky factors.
+matrix (one row and column per tyre in contact) and its L D L^T factors.
 
 :func:`crossing_steps` integrates one crossing (used by :mod:`assess.model.fast`);
 :func:`batch_steps` integrates many crossings side by side in the vector lanes, every array
