@@ -342,9 +342,15 @@ def _field_maximum(xs, ST, kappa, X, dt, F, b, L, i_mid):
     # until no bound can beat the best value found
     key = np.maximum(ub, ubk)
     first = int(np.argmax(ub))
-    cand = np.flatnonzero(key > 0.0)
-    order = cand[np.argsort(-key[cand])]
-    for r in range(order.shape[0] + 1):
+    order = np.empty(0, np.int64)  # the rest, in decreasing order of their bounds
+    for r in range(n_t + 1):
+        if r == 1:
+            # once the most promising step is visited, only the bounds above its value can
+            # matter: those few are sorted (not every step of the crossing)
+            cand = np.flatnonzero((key > 0.0) & (key > best))
+            order = cand[np.argsort(-key[cand])]
+        if r > order.shape[0]:
+            break
         n = first if r == 0 else order[r - 1]
         if r > 0 and key[n] <= best:
             break
@@ -396,7 +402,8 @@ def _modal_table_T_cached(n: int, x_first: float, x_last: float, span: float, mo
 
 def _modal_table_T(xs: np.ndarray, span: float, modes: int) -> np.ndarray:
     """S transposed, (modes, n_x), cached for uniform grids (the section grid is one)."""
-    if xs.size > 2 and np.allclose(np.diff(xs), xs[1] - xs[0], rtol=0, atol=1e-12):
+    # (|diff - h| <= 1e-12 everywhere, as np.allclose(rtol=0) says, without its overhead)
+    if xs.size > 2 and bool(np.abs(np.diff(xs) - (xs[1] - xs[0])).max() <= 1e-12):
         return _modal_table_T_cached(xs.size, float(xs[0]), float(xs[-1]), float(span), modes)
     return np.ascontiguousarray(mode_shapes(xs, span, modes).T)
 
