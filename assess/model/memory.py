@@ -9,9 +9,11 @@ again and the kernel zeroes it: on a class A crossing that was 43 % of the time
 freed blocks stay in the heap and are reused; the process keeps its peak heap (up to
 ``trim`` bytes free) instead of returning it between crossings.
 
-It is a setting of the whole process, so it is made by the processes that run crossings one
-after another (each task of a campaign, :mod:`assess.studies.campaigns`, and the benchmarks),
-not on import: the assessment node, whose threads exchange messages, keeps glibc's defaults.
+It is a setting of the whole process, so it is made only by processes that do nothing but
+run crossings (the workers of a campaign's local pool, :mod:`assess.studies.runner`, and the
+engine benchmark), not on import: set in a process that also ran the assessment node, the
+node's back-pressure test lost frames (not yet understood), so the node keeps glibc's
+defaults.
 """
 
 from __future__ import annotations

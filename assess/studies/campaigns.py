@@ -27,7 +27,6 @@ import numpy as np
 from assess.errors import ConfigError, check_positive
 from assess.model.batch import CrossingCase, simulate_batch
 from assess.model.beam import Beam
-from assess.model.memory import retain_freed_memory
 from assess.model.road import ISO8608, ISO_CLASSES, ProfileConvention, iso8608_profile
 from assess.model.settings import DEFAULT_SETTINGS, Settings
 from assess.model.traffic import (
@@ -85,8 +84,6 @@ class ProfileTask:
 
 def run_profile_task(task: ProfileTask) -> list[dict]:
     """The rows of one task: generate its profile, run its crossings in vector-lane batches."""
-    # a campaign process runs crossing after crossing: keep their freed memory for the next
-    retain_freed_memory()
     road = None
     approach = task.approach
     if task.road != "smooth":

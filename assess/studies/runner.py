@@ -182,10 +182,14 @@ def _worker_init() -> None:
     command's handler, which turns SIGTERM into KeyboardInterrupt). And a worker ends
     with its parent: a parent killed outright (SIGKILL, the OOM killer) runs no clean-up,
     and its workers would otherwise compute on, orphaned; a thread in each one sees it
-    re-parented and ends it."""
+    re-parented and ends it. A worker runs crossing after crossing, so it keeps their freed
+    memory for the next (:mod:`assess.model.memory`)."""
     import signal
     import threading
 
+    from assess.model.memory import retain_freed_memory
+
+    retain_freed_memory()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     threading.Thread(target=_watch_parent, args=(os.getppid(),), daemon=True,
