@@ -23,6 +23,7 @@ from assess.estimation.results import (
     result_row,
 )
 from assess.io.atomic import json_text
+from assess.model.memory import retain_freed_memory
 from assess.studies.runner import LocalPool
 from assess.wire.streams import (
     ASSESSMENT,
@@ -88,6 +89,9 @@ def assess_recording(rec: Recording, out_dir, beam=None, noise_ue: float = 1.0,
                           f"detectors (--no-detectors)")
     a = assessor_for(beam, meta.gauge_x_m, meta.gauge_z_m[0], meta.sample_rate_hz, noise_ue,
                      detectors=det, gauge_names=list(meta.gauge_names) or None)
+    # a run of estimates one after another, as a campaign's: their MB-sized arrays reused
+    # rather than faulted in again (assess.model.memory; the pool's workers do the same)
+    retain_freed_memory()
     n = len(os.sched_getaffinity(0)) if workers is None else int(workers)
     if n < 1:
         raise ConfigError(f"workers = {workers!r}: must be a whole number >= 1")
