@@ -12,8 +12,9 @@ import pytest
 
 EXE = str(Path(sys.executable).parent / "spanwise")
 
-# 40 profiles x 21 speeds on 2 workers: far more work than the few seconds the test allows
-STUDY = ["study", "roughness", "--span", "15", "--classes", "A", "--profiles", "40",
+# 400 profiles x 21 speeds on 2 workers: far more work than the few seconds the test allows
+# (40 were once; the faster engine finished them before the Ctrl-C on a quiet machine)
+STUDY = ["study", "roughness", "--span", "15", "--classes", "A", "--profiles", "400",
          "--speeds", "50:150:5", "--approach", "30", "--workers", "2", "--no-progress"]
 
 
