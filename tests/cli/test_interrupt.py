@@ -48,7 +48,13 @@ def test_ctrl_c_stops_a_pooled_study_at_once(presses, tmp_path):
         while len(_children(p.pid)) < 2 and time.monotonic() < t_end:
             time.sleep(0.1)
         assert len(_children(p.pid)) >= 2, "the pool's workers did not start"
-        time.sleep(1.0)  # the workers have taken their first tasks; more are queued
+        # a first task done: the workers are past their start-up (on a fresh checkout,
+        # compiling the kernels), busy with the next ones; hundreds more are queued
+        ck = tmp_path / "checkpoints" / "roughness"
+        while (len([f for f in ck.glob("*") if f.name != "campaign.json"]) < 1
+               and time.monotonic() < t_end and p.poll() is None):
+            time.sleep(0.1)
+        assert p.poll() is None, p.communicate()[1]
         # a terminal's Ctrl-C goes to the whole foreground group: the workers get it too
         os.killpg(p.pid, signal.SIGINT)
         if presses == 2:
